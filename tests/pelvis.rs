@@ -441,6 +441,74 @@ fn experiment_2_imposed_antagonist_couples_the_obliques() {
     }
 }
 
+/// Experiment 2, sensitivity to where the upper-body weight acts (diagnostic studies `twist_com`,
+/// `twist_com_cocontraction`: the centre of mass moved forward 0 ... 45.1 mm, over L5-S1 at
+/// 22.8 mm). The two halves of the paper's finding pull in opposite directions in this geometry:
+/// behind L5-S1 the antagonistic right external oblique works (more than 1 % of the largest
+/// stress) and imposing the left internal oblique raises it; from the L5-S1 centre forward it is
+/// silent (at most 1 %) and the imposed internal oblique no longer activates it (change at most
+/// 1e-4 MPa), while the antagonistic left erector spinae take part once the weight acts in front.
+/// At every torque the right external oblique does not rise as the centre of mass moves forward.
+#[test]
+fn experiment_2_centre_of_mass_trades_silent_antagonists_for_the_oblique_coupling() {
+    let free = study("examples/pelvis_axial_torque.pelv", "twist_com");
+    let imposed = study(
+        "examples/pelvis_axial_torque.pelv",
+        "twist_com_cocontraction",
+    );
+    assert_eq!(free.len(), 24, "6 centre-of-mass shifts x 4 torques");
+    assert_solved(&free);
+    assert_solved(&imposed);
+    let eo_r = |p: &Value| mean_stress(p, &["external_oblique_1_r", "external_oblique_2_r"]);
+    let es_l = |p: &Value| mean_stress(p, &["longissimus_l", "iliocostalis_l"]);
+    let mut last_eo = [f64::INFINITY; 4];
+    for (k, (f, i)) in free.iter().zip(&imposed).enumerate() {
+        let shift = param(f, "upper_body_com_shift");
+        assert!((param(i, "upper_body_com_shift") - shift).abs() < 1e-12);
+        let top = max_muscle_stress(f);
+        let (eo, eo_imposed) = (eo_r(f), eo_r(i));
+        let t = k % 4;
+        assert!(
+            eo <= last_eo[t] + 1e-4,
+            "right external oblique does not rise as the weight moves forward: {eo} after {} (shift {shift} m)",
+            last_eo[t]
+        );
+        last_eo[t] = eo;
+        if shift < 1e-9 {
+            assert!(
+                eo > 0.01 * top,
+                "behind L5-S1 the right external oblique works: {eo}"
+            );
+            assert!(
+                eo_imposed > eo + 1e-3,
+                "and the imposed antagonist raises it: {eo} -> {eo_imposed}"
+            );
+            assert!(
+                es_l(f) <= 0.01 * top,
+                "left erector spinae silent: {}",
+                es_l(f)
+            );
+        }
+        if shift >= 0.0228 - 1e-9 {
+            assert!(
+                eo <= 0.01 * top,
+                "over or in front of L5-S1 it is silent: {eo} (top {top})"
+            );
+            assert!(
+                (eo_imposed - eo).abs() <= 1e-4,
+                "and the imposed antagonist leaves it silent: {eo} -> {eo_imposed}"
+            );
+        }
+        if shift >= 0.0451 - 1e-9 {
+            assert!(
+                es_l(f) > 0.01 * top,
+                "in front, the left erector spinae take part: {}",
+                es_l(f)
+            );
+        }
+    }
+}
+
 /// Experiment 3 (Figs. 5-6): erector spinae stress follows the moments; the external oblique is
 /// active only where it is an agonist (load on the other side).
 #[test]

@@ -660,6 +660,15 @@ for nm, parent, jn, fs, ss in chain:
 # T12 and thorax; body mass
 hat = bodies["gait2392:torso"]
 hat_com_P = add((float(hat["x_m"]), float(hat["y_m"]), float(hat["z_m"])), (float(hat["com_x_m"]), float(hat["com_y_m"]), float(hat["com_z_m"])))
+com_local = [mm(c) for c in sub(hat_com_P, T12L1)]
+# x of the centre of mass relative to L5-S1 upright, summed from the offsets as written (each
+# rounded to 0.1 mm), so that the comment below matches the model exactly
+_chain = [LUMBAR[k][0] for k in ("L5S1", "L4L5", "L3L4", "L2L3", "L1L2")] + [T12L1]
+com_re_l5s1 = round(com_local[0], 1) + sum(round(mm(b[0] - a[0]), 1) for a, b in zip(_chain, _chain[1:]))
+# MyoTorso lumbar1..5 + torso combined centre of mass, pelvis frame (MAPPING.md section 2; the
+# torso body there excludes head and arms)
+MYO_TRUNK_COM = (-0.0856, 0.2760, 0.0)
+myo_dx = mm(MYO_TRUNK_COM[0] - hat_com_P[0])
 L.append(f"""link T12 {{
   parent L1
   // T12-L1 centre extrapolated one level above L1-L2 (T5): L1L2 + (L1L2 - L2L3), joints.csv rows
@@ -675,12 +684,18 @@ param body_mass = 75 kg  // whole-body mass; the paper states none, 75 kg is a m
 // Mass above L5-S1: head+neck 6.94 %, 2 x arm (upper arm 2.71 %, forearm 1.62 %, hand 0.61 %), upper
 // and middle trunk 15.96 % + 16.33 % of body mass (de Leva 1996, J Biomech 29:1223, male): 49.11 %.
 const upper_body_mass = 0.4911 * body_mass
+// Sensitivity of the upright posture to where the upper-body weight acts (README, Known limits): a
+// forward shift of its centre of mass in the thorax frame. 0 = gait2392's HAT, {-com_re_l5s1:.1f} mm behind the
+// L5-S1 centre upright; {-com_re_l5s1:.1f} mm puts it over L5-S1; {myo_dx:.1f} mm at the x of MyoTorso's trunk (lumbar1-5 +
+// torso without head and arms, combined COM ({mm(MYO_TRUNK_COM[0]):.1f}, {mm(MYO_TRUNK_COM[1]):.1f}, 0) mm in the pelvis frame, MAPPING.md section 2).
+param upper_body_com_shift = 0 mm
 link thorax {{
   parent T12
   origin (0, 0, 0) mm
   // centre of mass of gait2392's HAT (head, arms, trunk): bodies.csv row {hat['_row']}, torso origin
-  // ({mm(float(hat['x_m'])):.1f}, {mm(float(hat['y_m'])):.1f}, 0) mm + COM ({mm(float(hat['com_x_m'])):.1f}, {mm(float(hat['com_y_m'])):.1f}, 0) mm in the pelvis frame, minus T12L1 (T5)
-  mass upper_body_mass at {fmt_vec(sub(hat_com_P, T12L1))}
+  // ({mm(float(hat['x_m'])):.1f}, {mm(float(hat['y_m'])):.1f}, 0) mm + COM ({mm(float(hat['com_x_m'])):.1f}, {mm(float(hat['com_y_m'])):.1f}, 0) mm in the pelvis frame, minus T12L1 (T5),
+  // moved forward by upper_body_com_shift
+  mass upper_body_mass at ({com_local[0]:.1f} mm + upper_body_com_shift, {com_local[1]:.1f} mm, {com_local[2]:.1f} mm)
 }}
 
 merge upper_body = thorax + T12 + L1 + L2 + L3 + L4 + L5

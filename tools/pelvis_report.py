@@ -136,6 +136,15 @@ for st in ["twist", "twist_cocontraction", "twist_weightless"]:
               f"{mean(p, IO_L):8.4f} {mean(p, EO_R):8.4f} {mean(p, ES_L):8.4f}")
     print("residual", resid(ps))
 
+print("centre-of-mass sensitivity: twist_com / twist_com_cocontraction (forward shift, mm)")
+print("shift  torque  IO_r(ag) EO_l(ag) ES_r(ag) | IO_l(ant) EO_r(ant) ES_l(ant) | EO_r(ant) with IO_l imposed")
+a = run("axial_torque", "twist_com")
+b = run("axial_torque", "twist_com_cocontraction")
+for pa, pb in zip(a, b):
+    print(f"{pa['params']['upper_body_com_shift'] * 1000:5.1f} {pa['params']['axial_torque']:4.0f} N*m {mean(pa, IO_R):8.4f} {mean(pa, EO_L):8.4f} "
+          f"{mean(pa, ES_R):8.4f} | {mean(pa, IO_L):8.4f} {mean(pa, EO_R):8.4f} {mean(pa, ES_L):8.4f} | {mean(pb, EO_R):8.4f}")
+print("residual", max(resid(a), resid(b)))
+
 print("\n## 3 asymmetric loads, 100 N (stress MPa)")
 ps = run("asymmetric_load", "asymmetric_load")
 print("hand_x  hand_z   ES(mean)  EO_r    EO_l")
