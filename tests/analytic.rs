@@ -10,9 +10,11 @@
 //! the beam), along the `axes` link's axes.
 #![allow(clippy::unwrap_used, clippy::indexing_slicing)]
 
+mod common;
+
+use common::*;
 use pelv::check::Compiled;
-use pelv::model::{Id, ParamId};
-use pelv::solve::{solve_posture, Solution, Solvers};
+use pelv::model::Id;
 use std::f64::consts::PI;
 
 /// Tolerance for forces and reactions in N.
@@ -29,84 +31,7 @@ const TOL_MPA: f64 = 1e-6;
 const TOL_DEGENERATE_MPA: f64 = 1e-3;
 
 fn compile(text: &str) -> Compiled {
-    let c = pelv::compile_str("analytic", text);
-    assert!(
-        c.diags.is_empty(),
-        "the model should compile without diagnostics: {:#?}",
-        c.diags
-    );
-    c
-}
-
-fn solve_at(c: &Compiled, over: &[(ParamId, f64)]) -> Solution {
-    let lay = c.layout.as_ref().expect("a layout");
-    let mut diags = Vec::new();
-    let env = pelv::eval::env_for(&c.model, over, &mut diags);
-    assert!(diags.is_empty(), "{diags:?}");
-    let sol = solve_posture(&c.model, lay, env, &[], &mut Solvers::default(), false)
-        .unwrap_or_else(|f| panic!("solve failed: {:#?}", f.diags));
-    for s in &sol.stages {
-        assert_eq!(s.status, "solved", "stage {}", s.name);
-    }
-    assert!(sol.residual < 1e-6, "equilibrium residual {}", sol.residual);
-    assert!(sol.warnings.is_empty(), "{:?}", sol.warnings);
-    sol
-}
-
-fn solve(c: &Compiled) -> Solution {
-    solve_at(c, &[])
-}
-
-fn force(c: &Compiled, sol: &Solution, name: &str) -> f64 {
-    let (e, _) = c
-        .model
-        .elements
-        .iter()
-        .find(|(_, e)| e.name == name)
-        .unwrap_or_else(|| panic!("no element {name}"));
-    sol.forces[e.idx()]
-}
-
-fn stress(c: &Compiled, sol: &Solution, name: &str) -> f64 {
-    let (e, _) = c
-        .model
-        .elements
-        .iter()
-        .find(|(_, e)| e.name == name)
-        .unwrap_or_else(|| panic!("no element {name}"));
-    sol.stresses[e.idx()].expect("a stress")
-}
-
-fn joint(c: &Compiled, sol: &Solution, name: &str) -> [f64; 3] {
-    let (j, _) = c
-        .model
-        .joints
-        .iter()
-        .find(|(_, j)| j.name == name)
-        .unwrap_or_else(|| panic!("no joint {name}"));
-    sol.joints[j.idx()]
-}
-
-fn param(c: &Compiled, name: &str) -> ParamId {
-    c.model.param_by_name(name).expect("a param")
-}
-
-fn close(what: &str, got: f64, want: f64, tol: f64) {
-    assert!(
-        (got - want).abs() <= tol,
-        "{what}: got {got}, want {want} (tolerance {tol})"
-    );
-}
-
-fn close3(what: &str, got: [f64; 3], want: [f64; 3], tol: f64) {
-    for k in 0..3 {
-        close(
-            &format!("{what}[{}]", ["x", "y", "z"][k]),
-            got[k],
-            want[k],
-            tol,
-        );
-    }
+    compile_clean("analytic", text)
 }
 
 /// The worked example's beam, hinge, two muscles and load, without stages.

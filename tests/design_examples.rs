@@ -20,10 +20,12 @@
 //! exerts on its second; moments are about the world origin.
 #![allow(clippy::unwrap_used, clippy::indexing_slicing)]
 
+mod common;
+
+use common::*;
 use pelv::check::Compiled;
 use pelv::lower::Numbers;
 use pelv::model::{Id, ParamId};
-use pelv::solve::{solve_posture, Solution, Solvers};
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
 
@@ -175,42 +177,13 @@ fn assert_holds(name: &str, text: &str, snippet: &str) {
     );
 }
 
-fn compile_text(name: &str, text: &str) -> Compiled {
-    let c = pelv::compile_str(name, text);
-    assert!(
-        c.diags.is_empty(),
-        "{name} should check without diagnostics: {:#?}",
-        c.diags
-    );
-    c
-}
-
 /// Reads, checks and compiles a fixture; the design snippets must be in it.
 fn compile_fixture(name: &str, snippets: &[&str]) -> Compiled {
     let text = fixture(name);
     for s in snippets {
         assert_holds(name, &text, s);
     }
-    compile_text(name, &text)
-}
-
-fn solve_at(c: &Compiled, over: &[(ParamId, f64)]) -> Solution {
-    let lay = c.layout.as_ref().expect("a layout");
-    let mut diags = Vec::new();
-    let env = pelv::eval::env_for(&c.model, over, &mut diags);
-    assert!(diags.is_empty(), "{diags:?}");
-    let sol = solve_posture(&c.model, lay, env, &[], &mut Solvers::default(), false)
-        .unwrap_or_else(|f| panic!("solve failed: {:#?}", f.diags));
-    for s in &sol.stages {
-        assert_eq!(s.status, "solved", "stage {}", s.name);
-    }
-    assert!(sol.residual < 1e-6, "equilibrium residual {}", sol.residual);
-    assert!(sol.warnings.is_empty(), "{:?}", sol.warnings);
-    sol
-}
-
-fn solve(c: &Compiled) -> Solution {
-    solve_at(c, &[])
+    compile_clean(name, &text)
 }
 
 fn numbers_at(c: &Compiled, over: &[(ParamId, f64)]) -> Numbers {
@@ -220,40 +193,6 @@ fn numbers_at(c: &Compiled, over: &[(ParamId, f64)]) -> Numbers {
     let n = pelv::lower::numbers(&c.model, lay, env, &mut diags);
     assert!(diags.is_empty(), "{diags:?}");
     n
-}
-
-fn elem_idx(c: &Compiled, name: &str) -> usize {
-    c.model
-        .elements
-        .iter()
-        .find(|(_, e)| e.name == name)
-        .unwrap_or_else(|| panic!("no element {name}"))
-        .0
-        .idx()
-}
-
-fn force(c: &Compiled, sol: &Solution, name: &str) -> f64 {
-    sol.forces[elem_idx(c, name)]
-}
-
-fn stress(c: &Compiled, sol: &Solution, name: &str) -> f64 {
-    sol.stresses[elem_idx(c, name)].expect("a stress")
-}
-
-fn joint(c: &Compiled, sol: &Solution, name: &str) -> [f64; 3] {
-    let (j, _) = c
-        .model
-        .joints
-        .iter()
-        .find(|(_, j)| j.name == name)
-        .unwrap_or_else(|| panic!("no joint {name}"));
-    sol.joints[j.idx()]
-}
-
-fn param(c: &Compiled, name: &str) -> ParamId {
-    c.model
-        .param_by_name(name)
-        .unwrap_or_else(|| panic!("no param {name}"))
 }
 
 fn const_value(c: &Compiled, n: &Numbers, name: &str) -> f64 {
@@ -313,20 +252,6 @@ fn path_world(c: &Compiled, n: &Numbers, elem: &str) -> Vec<[f64; 3]> {
         .collect()
 }
 
-fn close(what: &str, got: f64, want: f64, tol: f64) {
-    assert!(
-        (got - want).abs() <= tol,
-        "{what}: got {got}, want {want} (tolerance {tol})"
-    );
-}
-
-fn close_n(what: &str, got: &[f64], want: &[f64], tol: f64) {
-    assert_eq!(got.len(), want.len(), "{what}");
-    for (k, (g, w)) in got.iter().zip(want).enumerate() {
-        close(&format!("{what}[{k}]"), *g, *w, tol);
-    }
-}
-
 fn rz(phi: f64, p: [f64; 2]) -> [f64; 2] {
     [
         p[0] * phi.cos() - p[1] * phi.sin(),
@@ -368,7 +293,7 @@ fn worked_example_holds() {
     // Stage endurance alone leaves both muscles at 2 MPa, 200 N.
     let text = fixture("worked.pelv");
     let one = text.split("stage synergy").next().unwrap();
-    let c1 = compile_text("worked_endurance", one);
+    let c1 = compile_clean("worked_endurance", one);
     let s1 = solve(&c1);
     close(
         "endurance alone m1 (N)",
@@ -843,7 +768,7 @@ fn bounds_hold_in_the_solution() {
     // Without the symphysis bound the second joint could carry the load
     // with no muscle at all: the bound is what makes the muscles work.
     let text = fixture("bounds.pelv").replace("bound symphysis == 0 N", "");
-    let free = compile_text("bounds_free", &text);
+    let free = compile_clean("bounds_free", &text);
     let s = solve(&free);
     close(
         "endurance without it (MPa)",
@@ -1008,7 +933,7 @@ fn study_set_of_an_expression_and_const_of_params() {
     // hand calculation with both rotations.
     let text = fixture("study.pelv");
     assert_holds("study.pelv", &text, SNIPPET_STUDY_SET);
-    let c = compile_text("study.pelv", &text);
+    let c = compile_clean("study.pelv", &text);
     let st = c.model.study_by_name("flexion_hip").unwrap();
     let lay = c.layout.as_ref().unwrap();
     let run = pelv::study::run_study(&c.model, lay, st, &[], true, &|| {});
@@ -1149,7 +1074,7 @@ fn mirror_makes_the_left_copy() {
             .any(|l| l.starts_with(head) && l.ends_with(tail)),
         "mirror.pelv must hold `{SNIPPET_MIRROR}` with its `...` written out"
     );
-    let c = compile_text("mirror.pelv", &text);
+    let c = compile_clean("mirror.pelv", &text);
     let n = numbers_at(&c, &[]);
     let pairs = ["iliacus", "mz_p", "mz_n", "mx_p", "mx_n", "my_p", "my_n"];
     for p in pairs {
@@ -1338,7 +1263,7 @@ fn review_load_at_a_point_of_another_moving_link() {
     // tip (0, -0.1, 0) m is Rz(90°)(0, -0.1, 0) = (0.1, 0, 0) from the tip,
     // so (0.4, 0, 0) m in the world and Mz = 0.4 × -100 = -40 N*m. The
     // muscles share one stress: 5 s + 10 s = 40, s = 8/3 MPa.
-    let c = compile_text(
+    let c = compile_clean(
         "load_elsewhere",
         &format!(
             "{BEAM}
@@ -1369,7 +1294,7 @@ fn review_two_free_links_and_the_joint_sign() {
     // (0, -100, 0). beam1 gets -(0, -100) at 0.2 and the muscle's other end,
     // (0, -200) at (0.25, 0.1): Mz = 20 - 50 = -30, held by m1 at 0.1 m:
     // f1 = 300 N; the hinge gives beam1 -(100 - 200 + 300) = -200 N.
-    let c = compile_text(
+    let c = compile_clean(
         "two_links",
         "
 link beam1 { }
@@ -1405,7 +1330,7 @@ fn review_custom_gravity_and_a_mass_on_a_fixed_link() {
     // F = (2, -20, 4) N, M = p × F = (0, -0.1 × 4, 0.1 × -20) = (0, -0.4,
     // -2) N*m. The 50 kg on the fixed `base` has no equation and shows
     // nowhere.
-    let c = compile_text(
+    let c = compile_clean(
         "gravity",
         &format!(
             "{BEAM}
@@ -1442,7 +1367,7 @@ fn review_couple_of_a_muscle_and_a_ligament() {
     // (100 mm2: f = 100 s): 45 s + 10 s = 30, s = 6/11 MPa, f1 = f2 =
     // 600/11 N, the ligament 1200/11 N. The couple holds in newtons
     // whatever the columns' scales (MPa for m1, N / f0 for the ligament).
-    let c = compile_text(
+    let c = compile_clean(
         "couple_mixed",
         &format!(
             "{BEAM}
@@ -1464,7 +1389,7 @@ stage s {{ minimize max(stress(muscles)) }}
     // The other way round: m2 = 0.5 × lig (g), g <= 100 N. Moments:
     // 0.05 f1 + 0.1 (g / 2) + 0.2 g = 30, so f1 = 600 - 5 g, and the
     // largest of f1 and f2 = g / 2 falls with g up to g = 109 N: the cap.
-    let c = compile_text(
+    let c = compile_clean(
         "couple_mixed_2",
         &format!(
             "{BEAM}
@@ -1490,7 +1415,7 @@ fn review_rotations_are_about_the_links_own_axes_in_order() {
     // R = Rz(90°) Rx(90°). Local (0, 1, 0) -> Rx: (0, 0, 1) -> Rz: (0, 0, 1);
     // about the world axes it would be (-1, 0, 0). A child's origin
     // (1, 0, 0) m is in the parent's frame: R (1, 0, 0) = (0, 1, 0).
-    let c = compile_text(
+    let c = compile_clean(
         "rotations",
         "
 link a {
@@ -1514,7 +1439,7 @@ stage s { minimize max(stress(muscles)) }
 fn review_units_and_expressions() {
     // Every unit of the design, in SI; precedence and associativity;
     // the functions with units.
-    let c = compile_text(
+    let c = compile_clean(
         "units",
         &format!(
             "{BEAM}
@@ -1606,8 +1531,8 @@ fn review_mirrored_bound_on_a_whole_joint() {
         "  joint hip_r between pelvis and femur_r at femur_r.head\n  bound hip_r <= 150 N\n",
     );
     assert!(text.contains("bound hip_r <= 150 N"));
-    let c = compile_text("mirror_bound", &text);
-    let free = solve(&compile_text("mirror.pelv", &fixture("mirror.pelv")));
+    let c = compile_clean("mirror_bound", &text);
+    let free = solve(&compile_clean("mirror.pelv", &fixture("mirror.pelv")));
     let sol = solve(&c);
     let (r, l) = (joint(&c, &sol, "hip_r"), joint(&c, &sol, "hip_l"));
     close_n("hip_l = mirrored hip_r (N)", &l, &mirror_polar(r), TOL_N);
@@ -1634,7 +1559,7 @@ fn review_mirrored_whole_joint_bound_that_binds() {
         "  joint hip_r between pelvis and femur_r at femur_r.head\n",
         "  joint hip_r between pelvis and femur_r at femur_r.head\n  bound hip_r >= -100 N\n",
     );
-    let c = compile_text("mirror_bound_binds", &text);
+    let c = compile_clean("mirror_bound_binds", &text);
     let sol = solve(&c);
     let (r, l) = (joint(&c, &sol, "hip_r"), joint(&c, &sol, "hip_l"));
     close_n("hip_l = mirrored hip_r (N)", &l, &mirror_polar(r), TOL_N);
@@ -1663,7 +1588,7 @@ fn review_mirrored_whole_joint_bounds_resolve_to_the_mirror_image() {
         "  joint hip_r between pelvis and femur_r at femur_r.head\n",
         "  joint hip_r between pelvis and femur_r at femur_r.head\n  bound hip_r <= 150 N\n  bound hip_r == 5 N\n",
     );
-    let c = compile_text("mirror_bounds", &text);
+    let c = compile_clean("mirror_bounds", &text);
     let env = pelv::eval::env_for(&c.model, &[], &mut Vec::new());
     let (r, l) = (JointId(0), JointId(1));
     assert_eq!(c.model.joints[l].name, "hip_l");
@@ -1694,7 +1619,7 @@ fn review_equality_bound_with_a_negative_value() {
     // used to compare lower > upper × (1 + 1e-12) + 1e-12, which for a
     // negative upper bound lies below it: every `== v` with v < 0 conflicted
     // with itself. A real conflict is still found.
-    let c = compile_text(
+    let c = compile_clean(
         "eq_negative",
         &format!("{SNIPPET_WORKED}\nbound hinge.y == -280 N\n"),
     );
@@ -1702,7 +1627,7 @@ fn review_equality_bound_with_a_negative_value() {
     close("synergy (MPa²)", sol.stages[1].objective, 7.4, TOL_MPA);
     close("m1 (N)", force(&c, &sol, "m1"), 160.0, TOL_N);
     close("hinge y (N)", joint(&c, &sol, "hinge")[1], -280.0, TOL_N);
-    compile_text(
+    compile_clean(
         "eq_negative_pair",
         &format!("{SNIPPET_WORKED}\nbound hinge.y >= -280 N\nbound hinge.y <= -280 N\n"),
     );
@@ -1741,7 +1666,7 @@ stage s { minimize max(stress(muscles)) }
         "const k = 0.3 m\nparam arm = k",
         "param k = 0.3 m\nconst arm = k",
     );
-    let c = compile_text("const_of_param", &ok);
+    let c = compile_clean("const_of_param", &ok);
     let sol = solve(&c);
     close("m1 (N)", force(&c, &sol, "m1"), 600.0, TOL_N);
 }
@@ -1753,7 +1678,7 @@ fn review_sets_apply_in_order() {
     // gives b = 20 deg, and `set d = b` gives d = 20 deg. The beam turns by
     // d, so the load at (0.3, 0, 0) m on it sits at x = 0.3 cos 20 deg and
     // its moment is -100 N * 0.3 m * cos 20 deg = -28.1908 N*m.
-    let c = compile_text(
+    let c = compile_clean(
         "chained_sets",
         "
 param a = 0 deg
@@ -1793,7 +1718,7 @@ fn review_stress_numbers_far_from_human_size() {
     // put m2 at 2400, so m2 = 2100 MPa (210 kN) and m1 = (30000 - 21000) /
     // 0.05 N = 180 kN (1800 MPa): 1800² + 2100² = 7.65e6 MPa².
     let big = SNIPPET_WORKED.replace("(0, -100, 0) N", "(0, -100, 0) kN");
-    let c = compile_text("big", &format!("{big}\nbound m2.stress <= 2100 MPa\n"));
+    let c = compile_clean("big", &format!("{big}\nbound m2.stress <= 2100 MPa\n"));
     assert_ne!(c.layout.as_ref().unwrap().s0, 1e6, "another stress scale");
     let sol = solve(&c);
     close(
@@ -1814,7 +1739,7 @@ fn review_stress_numbers_far_from_human_size() {
 
     // And × 1e-5 (1 mN): endurance 2e-5 MPa, synergy 7.4e-10 MPa².
     let small = SNIPPET_WORKED.replace("(0, -100, 0) N", "(0, -0.001, 0) N");
-    let c = compile_text("small", &small);
+    let c = compile_clean("small", &small);
     let sol = solve(&c);
     close(
         "endurance (MPa)",

@@ -15,8 +15,10 @@
 //!   along x or z.
 #![allow(clippy::unwrap_used, clippy::indexing_slicing)]
 
+mod common;
+
+use common::{compile_clean, solve};
 use pelv::check::Compiled;
-use pelv::solve::{solve_posture, Solution, Solvers};
 use serde_json::Value;
 use std::collections::BTreeSet;
 use std::path::PathBuf;
@@ -43,30 +45,8 @@ fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
-fn compile(name: &str, text: &str) -> Compiled {
-    let c = pelv::compile_str(name, text);
-    assert!(
-        c.diags.is_empty(),
-        "{name} should compile without diagnostics: {:?}",
-        c.diags
-    );
-    c
-}
-
-fn solve(c: &Compiled) -> Solution {
-    let lay = c.layout.as_ref().expect("a layout");
-    let mut diags = Vec::new();
-    let env = pelv::eval::env_for(&c.model, &[], &mut diags);
-    assert!(diags.is_empty(), "{diags:?}");
-    solve_posture(&c.model, lay, env, &[], &mut Solvers::default(), false)
-        .unwrap_or_else(|f| panic!("solve failed: {:?}", f.diags))
-}
-
 fn close(what: &str, got: f64, want: f64) {
-    assert!(
-        (got - want).abs() <= TOL,
-        "{what}: got {got}, want {want} (tolerance {TOL})"
-    );
+    common::close(what, got, want, TOL);
 }
 
 /// Each stage lowered, as `compile --emit text` prints it; the synergy
@@ -92,8 +72,8 @@ fn example_file_is_the_design_text() {
     // laid out by `pelv fmt`: it compiles to the same problems, row for row
     // and number for number.
     let file = std::fs::read_to_string(root().join("examples/worked_beam.pelv")).unwrap();
-    let from_file = lowered_text(&compile("worked_beam", &file));
-    let from_design = lowered_text(&compile("worked_beam", WORKED));
+    let from_file = lowered_text(&compile_clean("worked_beam", &file));
+    let from_design = lowered_text(&compile_clean("worked_beam", WORKED));
     assert_eq!(from_file, from_design);
     assert!(
         from_design.contains("stage endurance (LP)"),
@@ -104,7 +84,7 @@ fn example_file_is_the_design_text() {
 
 #[test]
 fn both_stages_through_the_library() {
-    let c = compile("worked_beam", WORKED);
+    let c = compile_clean("worked_beam", WORKED);
     let sol = solve(&c);
     assert_eq!(sol.stages.len(), 2);
     let (e, s) = (&sol.stages[0], &sol.stages[1]);
@@ -137,7 +117,7 @@ fn endurance_alone_puts_both_muscles_at_200_n() {
         .split("stage synergy")
         .next()
         .expect("the text before the second stage");
-    let c = compile("worked_beam_endurance", one_stage);
+    let c = compile_clean("worked_beam_endurance", one_stage);
     assert_eq!(c.model.stages.len(), 1);
     let sol = solve(&c);
     close("endurance objective (MPa)", sol.stages[0].objective, 2.0);
