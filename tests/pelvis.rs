@@ -176,6 +176,25 @@ fn counts_follow_table_1() {
     assert_solved(&[v]);
 }
 
+/// Snapshot of the endurance stage as `pelv compile --emit text --stage endurance` prints it at
+/// the default (upright) posture: every column, row and coefficient of the LP. It changes when
+/// the model's geometry, PCSA, bounds or the lowering change; review the diff, then accept it.
+/// Reviewed by hand when it was written: 119 columns (94 muscles, 6 ligaments, 18 joint
+/// components, the epigraph), 228 rows (24 equilibrium rows of four bodies, 4 couples, 100
+/// `force >= 0`, 94 `stress <= max`, 6 ligament limits); the upper-body weight 0.4911 * 75 kg *
+/// 9.81 m/s2 = 361.33 N in upper_body.Fy (0.361326825 kN) and its moment in upper_body.Mz,
+/// -0.0601 m * 361.33 N (the centre of mass 60.1 mm behind the hip axis); the longissimus_r
+/// column on upper_body.Fx/Fy/Fz = 1.7279 (its PCSA in kN per MPa) times the unit vector of its
+/// L4 -> sacrum segment (-0.1330, -0.9884, -0.0732).
+#[test]
+fn endurance_stage_of_the_upright_model_snapshot() {
+    let (code, out, err) = pelv(&["compile", MODEL, "--emit", "text", "--stage", "endurance"]);
+    assert_eq!(code, 0, "{err}");
+    insta::with_settings!({ omit_expression => true }, {
+        insta::assert_snapshot!("endurance_upright", out);
+    });
+}
+
 /// The compiled problem: four free bodies with six equilibrium rows each, and 18 joint columns.
 #[test]
 fn compiled_problem_has_four_free_bodies_and_18_joint_components() {
