@@ -45,8 +45,8 @@ pub fn solution_json(model: &Model, sol: &Solution) -> Value {
         .map(|(e, el)| {
             json!({
                 "name": el.name, "kind": kind_word(el.kind),
-                "force_n": sol.forces.get(e.idx()).copied().unwrap_or(0.0),
-                "stress_mpa": sol.stresses.get(e.idx()).copied().flatten(),
+                "force_n": sol.force(e),
+                "stress_mpa": sol.stress(e),
             })
         })
         .collect();
@@ -93,13 +93,8 @@ pub fn solution_table(model: &Model, sol: &Solution) -> String {
         "element", "kind", "force N", "stress MPa"
     );
     for (e, el) in model.elements.iter() {
-        let f = sol.forces.get(e.idx()).copied().unwrap_or(0.0);
-        let st = sol
-            .stresses
-            .get(e.idx())
-            .copied()
-            .flatten()
-            .map_or("-".to_string(), fmt_sig);
+        let f = sol.force(e);
+        let st = sol.stress(e).map_or("-".to_string(), fmt_sig);
         let _ = writeln!(
             s,
             "{:<36} {:<9} {:>12} {:>12}",
@@ -155,13 +150,8 @@ fn csv_field(s: &str) -> String {
 pub fn solution_csv(model: &Model, sol: &Solution) -> String {
     let mut s = String::from("name,kind,force_n,stress_mpa,x_n,y_n,z_n\n");
     for (e, el) in model.elements.iter() {
-        let f = sol.forces.get(e.idx()).copied().unwrap_or(0.0);
-        let st = sol
-            .stresses
-            .get(e.idx())
-            .copied()
-            .flatten()
-            .map_or(String::new(), |x| x.to_string());
+        let f = sol.force(e);
+        let st = sol.stress(e).map_or(String::new(), |x| x.to_string());
         let _ = writeln!(
             s,
             "{},{},{},{},,,",
@@ -231,16 +221,9 @@ pub fn study_csv(model: &Model, swept: &[ParamId], rows: &[Result<Solution, Stri
                     f.push(st.objective.to_string());
                 }
                 for (e, el) in model.elements.iter() {
-                    f.push(sol.forces.get(e.idx()).copied().unwrap_or(0.0).to_string());
+                    f.push(sol.force(e).to_string());
                     if el.pcsa.is_some() {
-                        f.push(
-                            sol.stresses
-                                .get(e.idx())
-                                .copied()
-                                .flatten()
-                                .unwrap_or(0.0)
-                                .to_string(),
-                        );
+                        f.push(sol.stress(e).unwrap_or(0.0).to_string());
                     }
                 }
                 for j in &sol.joints {

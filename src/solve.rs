@@ -40,6 +40,18 @@ pub struct Solution {
     pub warnings: Vec<Diagnostic>,
 }
 
+impl Solution {
+    /// Tension of element `e` in N (0 for an id outside this solution).
+    pub fn force(&self, e: ElemId) -> f64 {
+        self.forces.get(e.idx()).copied().unwrap_or(0.0)
+    }
+
+    /// Stress of element `e` in MPa; `None` without a pcsa.
+    pub fn stress(&self, e: ElemId) -> Option<f64> {
+        self.stresses.get(e.idx()).copied().flatten()
+    }
+}
+
 /// A failure at one posture: diagnostics and the exit code class.
 #[derive(Clone, Debug)]
 pub struct Failure {

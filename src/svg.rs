@@ -321,7 +321,7 @@ fn marker(o: &mut String, m: Marker, (x, y): (f64, f64), r: f64, colour: &str) {
 
 fn value_of(sol: &Solution, e: ElemId, qty: Quantity) -> Option<f64> {
     match qty {
-        Quantity::Stress => sol.stresses.get(e.idx()).copied().flatten(),
+        Quantity::Stress => sol.stress(e),
         Quantity::Force => sol.forces.get(e.idx()).copied(),
     }
     .filter(|v| v.is_finite())
@@ -1034,8 +1034,8 @@ pub fn render_posture(
                 el.name.clone(),
             ),
             Some(s) => {
-                let f = s.forces.get(line.e.idx()).copied().unwrap_or(0.0);
-                let st = s.stresses.get(line.e.idx()).copied().flatten();
+                let f = s.force(line.e);
+                let st = s.stress(line.e);
                 let title = match st {
                     Some(st) => format!("{}: {f:.1} N, {st:.3} MPa", el.name),
                     None => format!("{}: {f:.1} N", el.name),
