@@ -432,12 +432,137 @@ pub fn solution_csv(model: &Model, sol: &Solution) -> String {
 /// `0.05 * 3` prints `0.15`, not `0.15000000000000002`. `-0` prints `0`;
 /// magnitudes below 1e-6 or from 1e15 up take an exponent (`1.5e-13`).
 pub fn fmt_csv(x: f64) -> String {
+    let mut s = String::new();
+    push_csv_num(&mut s, x);
+    s
+}
+
+/// [`fmt_csv`] by the longer way it is defined: round, read back, print
+/// the shortest text (what [`push_csv_num`] must give, digit for digit).
+fn fmt_csv_by_parsing(x: f64) -> String {
     let r = round15(x);
     // Tiny residuals read better with an exponent than as a row of zeros.
     if r != 0.0 && r.is_finite() && (r.abs() < 1e-6 || r.abs() >= 1e15) {
         return format!("{r:e}");
     }
     r.to_string()
+}
+
+/// Appends [`fmt_csv`]`(x)` to `out` without reading the rounded value
+/// back: the 15 digits of `{:.14e}` less their trailing zeros are already
+/// the shortest text of the rounded value (two numbers of 15 significant
+/// digits are farther apart than a double's spacing, so no shorter text
+/// reads back to it), and only need placing around the decimal point.
+/// Far from 1 (where rounding may overflow or meet subnormals) it takes
+/// the long way.
+pub fn push_csv_num(out: &mut String, x: f64) {
+    use std::fmt::Write;
+    let a = x.abs();
+    if x == 0.0 || !x.is_finite() || !(1e-300..=1e300).contains(&a) {
+        out.push_str(&fmt_csv_by_parsing(x));
+        return;
+    }
+    let mut buf = NumBuf::default();
+    if write!(buf, "{a:.14e}").is_err() {
+        out.push_str(&fmt_csv_by_parsing(x));
+        return;
+    }
+    let text = buf.as_bytes();
+    // `d.dddddddddddddde<exp>`: the digits without the point, and the
+    // exponent.
+    let Some(epos) = text.iter().position(|c| *c == b'e') else {
+        out.push_str(&fmt_csv_by_parsing(x));
+        return;
+    };
+    let (mant, exp) = text.split_at(epos);
+    let Some(exp) = std::str::from_utf8(exp.get(1..).unwrap_or(&[]))
+        .ok()
+        .and_then(|e| e.parse::<i32>().ok())
+    else {
+        out.push_str(&fmt_csv_by_parsing(x));
+        return;
+    };
+    let mut digits = [0u8; 15];
+    let mut nd = 0;
+    for &c in mant.iter().filter(|c| c.is_ascii_digit()) {
+        if let Some(d) = digits.get_mut(nd) {
+            *d = c;
+            nd += 1;
+        }
+    }
+    while nd > 1 && digits.get(nd - 1) == Some(&b'0') {
+        nd -= 1;
+    }
+    let digits = digits.get(..nd).unwrap_or(&[]);
+    if x < 0.0 {
+        out.push('-');
+    }
+    let push = |out: &mut String, d: &[u8]| {
+        for &c in d {
+            out.push(char::from(c));
+        }
+    };
+    // The exponent is the rounded value's (9.999...95 rounds to 1e1), as
+    // the long way decides on the rounded value: below 1e-6 or from 1e15.
+    if !(-6..15).contains(&exp) {
+        // `{:e}`: `d.ddde<exp>`.
+        push(out, digits.get(..1).unwrap_or(&[]));
+        if nd > 1 {
+            out.push('.');
+            push(out, digits.get(1..).unwrap_or(&[]));
+        }
+        out.push('e');
+        let _ = write!(out, "{exp}");
+    } else if exp >= 0 {
+        let int = (exp as usize) + 1;
+        if nd <= int {
+            push(out, digits);
+            for _ in nd..int {
+                out.push('0');
+            }
+        } else {
+            push(out, digits.get(..int).unwrap_or(&[]));
+            out.push('.');
+            push(out, digits.get(int..).unwrap_or(&[]));
+        }
+    } else {
+        out.push_str("0.");
+        for _ in 1..(-exp) {
+            out.push('0');
+        }
+        push(out, digits);
+    }
+}
+
+/// A stack buffer for one number's text.
+struct NumBuf {
+    bytes: [u8; 32],
+    len: usize,
+}
+
+impl Default for NumBuf {
+    fn default() -> NumBuf {
+        NumBuf {
+            bytes: [0; 32],
+            len: 0,
+        }
+    }
+}
+
+impl NumBuf {
+    fn as_bytes(&self) -> &[u8] {
+        self.bytes.get(..self.len).unwrap_or(&[])
+    }
+}
+
+impl std::fmt::Write for NumBuf {
+    fn write_str(&mut self, s: &str) -> std::fmt::Result {
+        let end = self.len + s.len();
+        let dst = self.bytes.get_mut(self.len..end).ok_or(std::fmt::Error)?;
+        dst.copy_from_slice(s.as_bytes());
+        self.len = end;
+        Ok(())
+    }
 }
 
 /// `x` rounded to 15 significant digits (and `-0` to `0`); non-finite
@@ -610,15 +735,45 @@ pub fn study_csv_keyed(
     key: RowKey<'_>,
 ) -> String {
     use rayon::prelude::*;
-    let (head, cells) = keyed_cells(model, params, rows, key, fmt_csv);
-    let line = |l: &Vec<String>| {
-        let fields: Vec<String> = l.iter().map(|h| csv_field(h)).collect();
-        let mut s = fields.join(",");
+    let mut head = study_header(model, params);
+    if let Some((name, _)) = key {
+        head.insert(0, name.to_string());
+    }
+    // The cells of `study_cells` written straight into each line (numbers
+    // never need quoting), the lines in parallel and in order.
+    let line = |i: usize, r: &Result<Solution, String>| {
+        let mut s = String::with_capacity(16 * head.len());
+        if let Some((_, vals)) = key {
+            if let Some(v) = vals.get(i) {
+                push_csv_num(&mut s, *v);
+            }
+            s.push(',');
+        }
+        match r {
+            Ok(sol) => {
+                for v in study_numbers(model, params, sol) {
+                    push_csv_num(&mut s, v);
+                    s.push(',');
+                }
+                s.push_str(&csv_field(study_status(sol)));
+            }
+            Err(msg) => {
+                let n = head.len() - 1 - usize::from(key.is_some());
+                s.extend(std::iter::repeat_n(',', n));
+                s.push_str(&csv_field(msg));
+            }
+        }
         s.push('\n');
         s
     };
-    let lines: Vec<String> = cells.par_iter().map(line).collect();
-    let mut s = line(&head);
+    let lines: Vec<String> = rows
+        .par_iter()
+        .enumerate()
+        .map(|(i, r)| line(i, r))
+        .collect();
+    let fields: Vec<String> = head.iter().map(|h| csv_field(h)).collect();
+    let mut s = fields.join(",");
+    s.push('\n');
     s.reserve(lines.iter().map(String::len).sum());
     for l in &lines {
         s.push_str(l);
@@ -926,4 +1081,68 @@ pub fn problem_mps(model: &Model, p: &StageProblem) -> Result<String, Diagnostic
     }
     let _ = writeln!(s, "ENDATA");
     Ok(s)
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::indexing_slicing)]
+mod tests {
+    use super::*;
+
+    /// xorshift64*: a fixed stream of bit patterns.
+    fn bits(seed: &mut u64) -> u64 {
+        *seed ^= *seed >> 12;
+        *seed ^= *seed << 25;
+        *seed ^= *seed >> 27;
+        seed.wrapping_mul(0x2545_f491_4f6c_dd1d)
+    }
+
+    #[test]
+    fn csv_numbers_match_the_rounded_shortest_text() {
+        let mut cases: Vec<f64> = vec![
+            0.0,
+            -0.0,
+            1.0,
+            -1.0,
+            0.15,
+            0.05 * 3.0,
+            1e-6,
+            9.99999999999999e-7,
+            1e15,
+            999999999999999.4,
+            999999999999999.6,
+            9.999999999999995,
+            0.1 + 0.2,
+            123456.0,
+            1.5e-13,
+            2.5e20,
+            -7.25e-9,
+            f64::MAX,
+            f64::MIN_POSITIVE,
+            5e-324,
+            1e300,
+            1e-300,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+            100.0,
+            1e14,
+            12345678901234567.0,
+        ];
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        for _ in 0..200_000 {
+            // Any bit pattern, and values of the magnitudes a report holds.
+            cases.push(f64::from_bits(bits(&mut seed)));
+            let u = (bits(&mut seed) >> 11) as f64 / (1u64 << 53) as f64;
+            let e = (bits(&mut seed) % 40) as i32 - 20;
+            cases.push((u - 0.5) * 10f64.powi(e));
+        }
+        for x in cases {
+            assert_eq!(
+                fmt_csv(x),
+                fmt_csv_by_parsing(x),
+                "{x:e} ({:#x})",
+                x.to_bits()
+            );
+        }
+    }
 }
