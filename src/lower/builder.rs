@@ -52,6 +52,8 @@ struct Pending {
     info: RowInfo,
     entries: Vec<(usize, f64)>,
     rhs: f64,
+    /// Where the row's name shows its value ([`Builder::name_with_value`]).
+    value_at: Option<(usize, usize)>,
 }
 
 /// Where the numbers of a lowered problem go: for every row, in the
@@ -65,6 +67,8 @@ pub(crate) struct Pattern {
     /// `usize::MAX` for an entry outside the columns (dropped).
     entry_pos: Vec<usize>,
     pdiag_pos: Vec<Option<usize>>,
+    /// Per row: the bytes of its name that show its value, if it has one.
+    value_at: Vec<Option<(usize, usize)>>,
 }
 
 /// A refill in progress: the problem being written and where each next
@@ -80,6 +84,8 @@ struct Refill {
     next_block_row: usize,
     /// False once anything differed from the pattern.
     ok: bool,
+    /// The text of the next row's value where it changed.
+    next_value: Option<String>,
 }
 
 impl Refill {
@@ -103,12 +109,21 @@ impl Refill {
                 *x = v;
             }
         }
+        let value = self.next_value.take();
         match (self.p.rows.get_mut(r), self.p.b.get_mut(r)) {
             (Some(old), Some(b)) if old.span == info.span => {
                 // Only the rows whose name carries a number (a bound's
-                // value) are named again.
+                // value) change their name: in place, where it shows it.
                 if !info.name.is_empty() && info.name != old.name {
                     old.name = info.name;
+                }
+                if let (Some(text), Some(Some((s, e)))) = (value, self.pat.value_at.get_mut(r)) {
+                    if old.name.get(*s..*e).is_some() {
+                        old.name.replace_range(*s..*e, &text);
+                        *e = *s + text.len();
+                    } else {
+                        self.ok = false;
+                    }
                 }
                 old.kind = info.kind;
                 *b = rhs;
@@ -128,6 +143,8 @@ pub(crate) struct Builder {
     /// Diagonal entries of `P`.
     pub pdiag: Vec<(usize, f64)>,
     refill: Option<Box<Refill>>,
+    /// Where the next row's name shows its value (a fresh lowering).
+    next_value_at: Option<(usize, usize)>,
 }
 
 /// A finished problem: matrices in CSC form and rows in cone order.
@@ -155,6 +172,7 @@ impl Builder {
                 next_block: 0,
                 next_block_row: 0,
                 ok: true,
+                next_value: None,
             })),
             ..Builder::default()
         }
@@ -170,24 +188,35 @@ impl Builder {
         }
     }
 
-    /// The name of the next `==` (`eq`) or `<=` row, whose name shows
-    /// its right side `rhs`: made when lowering afresh, and on a refill
-    /// only where the row's right side changed (an empty name keeps the
-    /// row's old one). A refill keeps the scales, so an unchanged right
-    /// side is an unchanged value.
-    pub fn name_for_rhs(&self, eq: bool, rhs: f64, f: impl FnOnce() -> String) -> String {
-        let Some(r) = &self.refill else {
-            return f();
+    /// The name of the next `==` (`eq`) or `<=` row, which shows its
+    /// value `text` between `head` and `tail` (made by `parts`). Lowering
+    /// afresh, the name is made and where it shows the value kept; a
+    /// refill makes no name: where the row's right side `rhs` changed,
+    /// the old name's value is replaced by `text()` in place. A refill
+    /// keeps the scales, so an unchanged right side is an unchanged value.
+    pub fn name_with_value(
+        &mut self,
+        eq: bool,
+        rhs: f64,
+        text: impl FnOnce() -> String,
+        parts: impl FnOnce() -> (String, String),
+    ) -> String {
+        let Some(r) = &mut self.refill else {
+            let (head, tail) = parts();
+            let text = text();
+            self.next_value_at = Some((head.len(), head.len() + text.len()));
+            return head + &text + &tail;
         };
         let (row, fits) = if eq {
             (r.next_zero, r.next_zero < r.p.n_zero)
         } else {
             (r.p.n_zero + r.next_nonneg, r.next_nonneg < r.p.n_nonneg)
         };
-        match r.p.b.get(row) {
-            Some(old) if fits && old.to_bits() == rhs.to_bits() => String::new(),
-            _ => f(),
-        }
+        r.next_value = match r.p.b.get(row) {
+            Some(old) if fits && old.to_bits() == rhs.to_bits() => None,
+            _ => Some(text()),
+        };
+        String::new()
     }
 
     pub fn col(&mut self, info: ColInfo) -> usize {
@@ -219,7 +248,13 @@ impl Builder {
             r.row(k, info, &entries, rhs);
             return;
         }
-        self.zero.push(Pending { info, entries, rhs });
+        let value_at = self.next_value_at.take();
+        self.zero.push(Pending {
+            info,
+            entries,
+            rhs,
+            value_at,
+        });
     }
 
     /// An inequality row `entries · x <= rhs`.
@@ -234,7 +269,13 @@ impl Builder {
             r.row(r.p.n_zero + k, info, &entries, rhs);
             return;
         }
-        self.nonneg.push(Pending { info, entries, rhs });
+        let value_at = self.next_value_at.take();
+        self.nonneg.push(Pending {
+            info,
+            entries,
+            rhs,
+            value_at,
+        });
     }
 
     /// A cone block: row `i` has slack `rhs_i - entries_i · x`.
@@ -257,7 +298,12 @@ impl Builder {
         }
         let rows = rows
             .into_iter()
-            .map(|(info, entries, rhs)| Pending { info, entries, rhs })
+            .map(|(info, entries, rhs)| Pending {
+                info,
+                entries,
+                rhs,
+                value_at: None,
+            })
             .collect();
         self.blocks.push((cone, rows));
     }
@@ -335,6 +381,7 @@ impl Builder {
                 }
             }
             pattern.row_start.push(pattern.entry_col.len());
+            pattern.value_at.push(p.value_at);
             rows.push(p.info);
             b.push(p.rhs);
         }

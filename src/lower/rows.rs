@@ -372,15 +372,24 @@ fn linear_bound(
     // The name carries the value: made afresh, or on a refill where the
     // row's right side changed.
     let eq = bd.cmp == Cmp::Eq;
-    let name = b.name_for_rhs(eq, sign * rhs, || {
-        format!(
-            "{}{} {op} {}{}{word}",
-            if from_stage { "stage " } else { "bound " },
-            target_label(model, t),
-            fmt_num(v / factor),
-            if word.is_empty() { "" } else { " " },
-        )
-    });
+    let name = b.name_with_value(
+        eq,
+        sign * rhs,
+        || fmt_num(v / factor),
+        || {
+            let head = format!(
+                "{}{} {op} ",
+                if from_stage { "stage " } else { "bound " },
+                target_label(model, t),
+            );
+            let tail = if word.is_empty() {
+                String::new()
+            } else {
+                format!(" {word}")
+            };
+            (head, tail)
+        },
+    );
     let info = RowInfo {
         name,
         span: bd.span,
