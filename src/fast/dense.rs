@@ -1,8 +1,9 @@
-//! A small dense LU factorisation with partial pivoting, row by row, for
-//! the reduced systems of [`super::kkt`] (a few dozen equations): one
-//! factorisation serves both `M x = b` and `Mᵀ y = c`, which a square LP
-//! basis needs (the primal step and the multipliers). The rows are
-//! contiguous, so the elimination's inner loop is one slice update.
+//! Small dense factorisations, row by row, for the reduced systems of
+//! [`super::kkt`] (a few dozen equations): an LU with partial pivoting,
+//! whose one factorisation serves both `M x = b` and `Mᵀ y = c` (a square
+//! LP basis needs both: the primal step and the multipliers), and a
+//! Cholesky factorisation for the positive definite blocks. The rows are
+//! contiguous, so each inner loop is one slice update or dot product.
 
 /// `P M = L U`, `L` unit lower and `U` upper stored in one row-major
 /// array, and the row permutation (`perm[k]`: the row of `M` that is row
@@ -138,6 +139,96 @@ impl Lu {
     }
 }
 
+/// `M = L Lᵀ` of a symmetric positive definite `n x n` matrix, `L`
+/// lower triangular, row-major (the upper part unused).
+#[derive(Clone, Debug)]
+pub struct Chol {
+    n: usize,
+    l: Vec<f64>,
+}
+
+impl Chol {
+    /// Factorises the symmetric row-major `m` (its lower triangle is
+    /// read); `None` when a pivot is at most `rel_tol` times the largest
+    /// diagonal entry (not positive definite, or too near singular), or
+    /// `m` is not `n x n`.
+    pub fn new(n: usize, mut m: Vec<f64>, rel_tol: f64) -> Option<Chol> {
+        if m.len() != n * n {
+            return None;
+        }
+        let dmax = (0..n).fold(0.0f64, |a, i| {
+            a.max(m.get(i * n + i).map_or(0.0, |v| v.abs()))
+        });
+        let tiny = rel_tol * dmax;
+        for i in 0..n {
+            let (done, rest) = m.split_at_mut(i * n);
+            let row = rest.get_mut(..n)?;
+            for j in 0..=i {
+                let li = row.get(..j)?;
+                let lj = if j == i {
+                    li
+                } else {
+                    done.get(j * n..j * n + j).unwrap_or(&[])
+                };
+                let s: f64 = li.iter().zip(lj).map(|(a, b)| a * b).sum();
+                let v = *row.get(j)? - s;
+                if j == i {
+                    if v <= tiny || !v.is_finite() {
+                        return None;
+                    }
+                    *row.get_mut(i)? = v.sqrt();
+                } else {
+                    let d = *done.get(j * n + j)?;
+                    *row.get_mut(j)? = v / d;
+                }
+            }
+        }
+        Some(Chol { n, l: m })
+    }
+
+    fn row(&self, i: usize) -> &[f64] {
+        self.l.get(i * self.n..i * self.n + i + 1).unwrap_or(&[])
+    }
+
+    /// `b` becomes `L⁻¹ b`.
+    pub fn forward(&self, b: &mut [f64]) -> Option<()> {
+        if b.len() != self.n {
+            return None;
+        }
+        for i in 0..self.n {
+            let r = self.row(i);
+            let (done, rest) = b.split_at_mut(i);
+            let s: f64 = r.iter().zip(done.iter()).map(|(l, w)| l * w).sum();
+            let bi = rest.first_mut()?;
+            *bi = (*bi - s) / *r.get(i)?;
+        }
+        Some(())
+    }
+
+    /// `b` becomes `L⁻ᵀ b`.
+    pub fn backward(&self, b: &mut [f64]) -> Option<()> {
+        if b.len() != self.n {
+            return None;
+        }
+        for i in (0..self.n).rev() {
+            let r = self.row(i);
+            let bi = *b.get(i)? / *r.get(i)?;
+            *b.get_mut(i)? = bi;
+            for (e, l) in b.get_mut(..i)?.iter_mut().zip(r) {
+                *e -= l * bi;
+            }
+        }
+        Some(())
+    }
+
+    /// `b` becomes `M⁻¹ b`; `None` when it is not finite.
+    pub fn solve(&self, b: &mut [f64]) -> Option<()> {
+        self.forward(b)?;
+        self.backward(b)?;
+        b.iter().all(|v| v.is_finite()).then_some(())
+    }
+}
+
 fn swap_rows(m: &mut [f64], n: usize, a: usize, b: usize) -> Option<()> {
     let (lo, hi) = (a.min(b), a.max(b));
     let (top, bottom) = m.split_at_mut(hi * n);
@@ -167,6 +258,26 @@ mod tests {
             let r: f64 = (0..3).map(|i| m[i * 3 + j] * y[i]).sum();
             assert!((r - b[j]).abs() < 1e-14, "column {j}: {r}");
         }
+    }
+
+    #[test]
+    fn cholesky_solves_and_refuses_the_indefinite() {
+        // M = L Lᵀ with L = [2 0 0; 1 3 0; -1 2 1].
+        let m = vec![4.0, 2.0, -2.0, 2.0, 10.0, 5.0, -2.0, 5.0, 6.0];
+        let c = Chol::new(3, m.clone(), 1e-14).expect("positive definite");
+        let b = [1.0, -2.0, 0.5];
+        let mut x = b;
+        c.solve(&mut x).expect("x");
+        for i in 0..3 {
+            let r: f64 = (0..3).map(|j| m[i * 3 + j] * x[j]).sum();
+            assert!((r - b[i]).abs() < 1e-14, "row {i}: {r}");
+        }
+        // L w = b, then Lᵀ v = w, one at a time.
+        let mut w = b;
+        c.forward(&mut w).unwrap();
+        assert!((w[0] - 0.5).abs() < 1e-15 && (w[1] + 2.5 / 3.0).abs() < 1e-15);
+        assert!(Chol::new(2, vec![1.0, 2.0, 2.0, 1.0], 1e-14).is_none());
+        assert!(Chol::new(2, vec![1.0, 1.0, 1.0, 1.0], 1e-12).is_none());
     }
 
     #[test]

@@ -35,7 +35,7 @@
 //! stationarity of their columns, one column with a single unknown
 //! multiplier at a time.
 
-use super::dense::Lu;
+use super::dense::{Chol, Lu};
 use crate::lower::StageProblem;
 use nalgebra::{DMatrix, DVector};
 
@@ -231,10 +231,111 @@ enum Solver {
     /// An LP whose held rows fix as many roots as are left (a vertex):
     /// the square `A_r` itself, `A_r du = ry` and `A_rᵀ dy = ru`, exact.
     Square(Lu),
-    /// The regularised, condensed KKT matrix (symmetric).
+    /// A QP: the regularised, condensed KKT matrix by blocks, see
+    /// [`Blocks`].
+    Blocks(Blocks),
+    /// The regularised, condensed KKT matrix (symmetric), where neither
+    /// of the above applies.
     Kkt(Lu),
     /// Nothing left to solve.
     Empty,
+}
+
+/// A QP's regularised, condensed KKT matrix `[H Bᵀ; B -C]`, `H = P_dd +
+/// DELTA` over the dense roots, `B = A_d` and `C = A_D P_D⁻¹ A_Dᵀ + EPS`
+/// over the kept rows, by block elimination: `C = L Lᵀ`, `W = L⁻¹ B`, and
+/// the Schur complement `H + WᵀW = M Mᵀ`. Both blocks are positive
+/// definite (the matrix is quasi-definite), so two Cholesky
+/// factorisations of orders `nk` and `nd` replace an LU of order
+/// `nd + nk`; it is the same matrix, solved in another order.
+struct Blocks {
+    nd: usize,
+    nk: usize,
+    c: Chol,
+    /// `W` by columns: `nd` columns of `nk`.
+    w: Vec<f64>,
+    h: Chol,
+}
+
+/// Pivots of the blocks below this fraction of their largest diagonal
+/// entry send the system to the LU of the whole KKT matrix.
+const BLOCK_TOL: f64 = 1e-13;
+
+impl Blocks {
+    fn new(
+        dense: &[usize],
+        diag: &[usize],
+        inv_d: &[f64],
+        pr_d: &DMatrix<f64>,
+        ar: &DMatrix<f64>,
+        nk: usize,
+    ) -> Option<Blocks> {
+        let nd = dense.len();
+        let mut c = vec![0.0; nk * nk];
+        for t in 0..nk {
+            *c.get_mut(t * nk + t)? = EPS;
+        }
+        let mut col = Vec::with_capacity(nk);
+        for (&u, &iw) in diag.iter().zip(inv_d) {
+            col.clear();
+            col.extend((0..nk).filter_map(|t| {
+                let v = ar.get((t, u)).copied().unwrap_or(0.0);
+                (v != 0.0).then_some((t, v))
+            }));
+            for &(t1, v1) in &col {
+                for &(t2, v2) in &col {
+                    *c.get_mut(t1 * nk + t2)? += v1 * v2 * iw;
+                }
+            }
+        }
+        let c = Chol::new(nk, c, BLOCK_TOL)?;
+        let mut w = vec![0.0; nd * nk];
+        for (&u, wa) in dense.iter().zip(w.chunks_exact_mut(nk.max(1))) {
+            for (t, e) in wa.iter_mut().enumerate() {
+                *e = ar.get((t, u)).copied().unwrap_or(0.0);
+            }
+            c.forward(wa)?;
+        }
+        let mut h = vec![0.0; nd * nd];
+        for (a, &u) in dense.iter().enumerate() {
+            let wa = w.get(a * nk..(a + 1) * nk)?;
+            for (b, &v) in dense.iter().enumerate().take(a + 1) {
+                let wb = w.get(b * nk..(b + 1) * nk)?;
+                let mut e = pr_d.get((u, v)).copied().unwrap_or(0.0)
+                    + wa.iter().zip(wb).map(|(x, y)| x * y).sum::<f64>();
+                if a == b {
+                    e += DELTA;
+                }
+                *h.get_mut(a * nd + b)? = e;
+                *h.get_mut(b * nd + a)? = e;
+            }
+        }
+        let h = Chol::new(nd, h, BLOCK_TOL)?;
+        Some(Blocks { nd, nk, c, w, h })
+    }
+
+    /// `[du_d; dy]` for `[r1; r2]`.
+    fn solve(&self, r1: &[f64], r2: &[f64]) -> Option<Vec<f64>> {
+        let (nd, nk) = (self.nd, self.nk);
+        // t = L⁻¹ r2, then (H + WᵀW) a = r1 + Wᵀ t.
+        let mut t = r2.get(..nk)?.to_vec();
+        self.c.forward(&mut t)?;
+        let mut a: Vec<f64> = r1.get(..nd)?.to_vec();
+        for (e, wa) in a.iter_mut().zip(self.w.chunks_exact(nk.max(1))) {
+            *e += wa.iter().zip(&t).map(|(x, y)| x * y).sum::<f64>();
+        }
+        self.h.solve(&mut a)?;
+        // b = L⁻ᵀ (W a - t).
+        let mut b: Vec<f64> = t.iter().map(|v| -v).collect();
+        for (wa, &aa) in self.w.chunks_exact(nk.max(1)).zip(&a) {
+            for (e, x) in b.iter_mut().zip(wa) {
+                *e += x * aa;
+            }
+        }
+        self.c.backward(&mut b)?;
+        a.extend(b);
+        a.iter().all(|v| v.is_finite()).then_some(a)
+    }
 }
 
 /// One substitution: held row `row` fixes root `k` (`l` `None`) or
@@ -400,16 +501,7 @@ pub fn reduce<'a, 'p>(pr: &'a Prepared<'p>, active: &[bool], lu: bool) -> Option
     let lu = if dim == 0 || !lu {
         Solver::Empty
     } else {
-        let square = (pr.is_lp() && nd == nk)
-            .then(|| Lu::new(nk, ar.transpose().as_slice().to_vec()))
-            .flatten();
-        match square {
-            Some(lu) => Solver::Square(lu),
-            None => Solver::Kkt(Lu::new(
-                dim,
-                kkt_matrix(&dense, &diag, &inv_d, &pr_d, &ar, nk),
-            )?),
-        }
+        factorise(pr.is_lp(), &dense, &diag, &inv_d, &pr_d, &ar)?
     };
     Some(Factor {
         pr,
@@ -427,6 +519,36 @@ pub fn reduce<'a, 'p>(pr: &'a Prepared<'p>, active: &[bool], lu: bool) -> Option
         lu,
     })
 }
+/// The reduced system's factorisation: an LP's nondegenerate vertex by its
+/// square rows, a QP by [`Blocks`], anything else (a degenerate vertex or a
+/// face of an LP, or a block that is not definite enough) by the LU of the
+/// KKT matrix. (At a degenerate vertex the multipliers are not unique; the
+/// Gram matrix of the rows gives those of least norm, which failed the
+/// dual sign on 15 of the 1,001 hip postures where the KKT matrix's
+/// refined ones pass: measured and left.)
+fn factorise(
+    lp: bool,
+    dense: &[usize],
+    diag: &[usize],
+    inv_d: &[f64],
+    pr_d: &DMatrix<f64>,
+    ar: &DMatrix<f64>,
+) -> Option<Solver> {
+    let (nd, nk) = (dense.len(), ar.nrows());
+    // An LP has no Hessian, so no condensed roots: `ar` is `A_d`.
+    if lp && diag.is_empty() && nd == nk {
+        if let Some(lu) = Lu::new(nk, ar.transpose().as_slice().to_vec()) {
+            return Some(Solver::Square(lu));
+        }
+    }
+    if !lp {
+        if let Some(b) = Blocks::new(dense, diag, inv_d, pr_d, ar, nk) {
+            return Some(Solver::Blocks(b));
+        }
+    }
+    Lu::new(nd + nk, kkt_matrix(dense, diag, inv_d, pr_d, ar, nk)).map(Solver::Kkt)
+}
+
 /// The regularised, condensed KKT matrix of the reduced system, row by
 /// row (it is symmetric): `[P_dd + DELTA, A_dᵀ; A_d, -A_D P_D⁻¹ A_Dᵀ - EPS]`
 /// over the dense roots `d` and the kept rows, the condensed roots `D`
@@ -496,6 +618,10 @@ impl<'p> Factor<'_, 'p> {
         let d: Vec<f64> = match &self.lu {
             Solver::Empty => Vec::new(),
             Solver::Kkt(lu) => lu.solve(rhs.as_slice())?,
+            Solver::Blocks(b) => {
+                let (r1, r2) = rhs.as_slice().split_at(nd);
+                b.solve(r1, r2)?
+            }
             Solver::Square(lu) => {
                 // No Hessian and no condensed roots: du from the rows,
                 // dy from the columns.
