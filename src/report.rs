@@ -535,18 +535,10 @@ pub fn push_csv_num(out: &mut String, x: f64) {
 }
 
 /// A stack buffer for one number's text.
+#[derive(Default)]
 struct NumBuf {
     bytes: [u8; 32],
     len: usize,
-}
-
-impl Default for NumBuf {
-    fn default() -> NumBuf {
-        NumBuf {
-            bytes: [0; 32],
-            len: 0,
-        }
-    }
 }
 
 impl NumBuf {
