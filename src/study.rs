@@ -276,7 +276,7 @@ impl StudyRun {
 
 /// Postures per chunk of a study run: one solver per stage is built at a
 /// chunk's first posture and updated for the rest.
-pub const CHUNK: usize = 64;
+pub const CHUNK: usize = 128;
 
 /// Runs a study with Clarabel's default iteration limit.
 pub fn run_study(

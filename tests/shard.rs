@@ -8,7 +8,7 @@
 mod common;
 use common::bin::{run, Scratch};
 
-/// 61 x 3 = 183 postures: three chunks of `study::CHUNK` (64), the last one short.
+/// 121 x 3 = 363 postures: three chunks of `study::CHUNK` (128), the last one short.
 const MODEL: &str = "\
 param flexion = 0 deg
 param extra = 0 N
@@ -19,7 +19,7 @@ muscle m2 { path ground (0.10, 0.2, 0) m -> beam (0.10, 0, 0) m  pcsa 100 mm2 }
 load weight { on beam at beam (0.3, 0, 0) m  force (0 N, -100 N - extra, 0 N) }
 stage s { minimize sum(stress(muscles)^2) }
 study grid {
-  sweep flexion from 0 deg to 60 deg step 1 deg
+  sweep flexion from 0 deg to 60 deg step 0.5 deg
   sweep extra in [0 N, 25 N, 50 N]
 }
 study small { sweep flexion in [0 deg, 10 deg] }
@@ -86,7 +86,7 @@ fn merged_shards_are_the_unsharded_output_in_every_format() {
             "run", &model, "--study", "grid", "--format", format, "-o", whole_s,
         ]);
         let whole = std::fs::read(&whole).unwrap();
-        // 183 postures are 3 chunks: 2 shards split them unevenly, 4 and 9
+        // 363 postures are 3 chunks: 2 shards split them unevenly, 4 and 9
         // leave some empty.
         for n in [1, 2, 3, 4, 9] {
             let merged = shards_and_merge(&s, &model, format, n);
@@ -109,16 +109,22 @@ fn a_shard_is_whole_chunks_of_the_run() {
     let model = s.file("m.pelv", MODEL);
     let whole = pelv(&["run", &model, "--study", "grid"]);
     let part = pelv(&["run", &model, "--study", "grid", "--shard", "2/3"]);
-    // 3 chunks over 3 shards: one each; shard 2 is postures 65-128.
+    // 3 chunks over 3 shards: one each; shard 2 is the second chunk.
+    let c = pelv::study::CHUNK;
+    assert!(2 * c < 363 && 363 <= 3 * c, "the grid is no longer 3 chunks");
     let mut lines = part.lines();
     assert_eq!(
         lines.next().unwrap(),
-        "# pelv shard 2/3 of study grid of model m: postures 65-128 of 183"
+        format!(
+            "# pelv shard 2/3 of study grid of model m: postures {}-{} of 363",
+            c + 1,
+            2 * c
+        )
     );
     let rows: Vec<&str> = lines.collect();
     let all: Vec<&str> = whole.lines().collect();
     assert_eq!(rows[0], all[0]);
-    assert_eq!(&rows[1..], &all[65..129]);
+    assert_eq!(&rows[1..], &all[c + 1..2 * c + 1]);
 }
 
 #[test]
@@ -142,7 +148,7 @@ fn parquet_reads_back_to_the_csv_numbers() {
     let mut fields = t.names.clone();
     fields.push("status".into());
     assert_eq!(fields, head);
-    assert_eq!(t.rows(), 183);
+    assert_eq!(t.rows(), 363);
     for (c, name) in head.iter().enumerate().filter(|(_, h)| **h != "status") {
         let col = t.column(name).unwrap();
         for (r, line) in csv.lines().skip(1).enumerate() {

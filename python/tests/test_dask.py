@@ -24,15 +24,16 @@ def load_example():
 
 def test_dask_equals_single_process():
     mc = load_example()
-    cols = mc.samples(200, seed=7)  # 200 = 12.5 chunks: the last partition is short
+    n = 5 * pelv.CHUNK // 2  # 2.5 chunks: three partitions, the last one short
+    cols = mc.samples(n, seed=7)
     with distributed.LocalCluster(
         n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
     ) as cluster, distributed.Client(cluster) as client:
-        got = mc.monte_carlo(client, mc.MODEL, cols, size=3 * pelv.CHUNK)
+        got = mc.monte_carlo(client, mc.MODEL, cols, size=pelv.CHUNK)
         workers = len(client.scheduler_info()["workers"])
     one = pelv.load(mc.MODEL).sweep(cols, paired=True)
     assert workers == 2
-    assert len(got) == 200 and (got["status"] == "solved").all()
+    assert len(got) == n and (got["status"] == "solved").all()
     pd.testing.assert_frame_equal(got, one, check_exact=True)
     # The samples reached the solver: the columns are the drawn values (as
     # the CLI's CSV writes numbers: to 15 significant digits).
