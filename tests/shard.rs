@@ -111,7 +111,10 @@ fn a_shard_is_whole_chunks_of_the_run() {
     let part = pelv(&["run", &model, "--study", "grid", "--shard", "2/3"]);
     // 3 chunks over 3 shards: one each; shard 2 is the second chunk.
     let c = pelv::study::CHUNK;
-    assert!(2 * c < 363 && 363 <= 3 * c, "the grid is no longer 3 chunks");
+    assert!(
+        2 * c < 363 && 363 <= 3 * c,
+        "the grid is no longer 3 chunks"
+    );
     let mut lines = part.lines();
     assert_eq!(
         lines.next().unwrap(),

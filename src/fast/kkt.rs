@@ -156,39 +156,47 @@ enum Var {
 }
 
 /// `x_j = alpha + beta * x_root` (`root` `None`: fixed at `alpha`),
-/// shortening the chain on the way.
+/// shortening the chain on the way (`j` then names its root directly).
 fn resolve(vars: &mut [Var], j: usize) -> (f64, f64, Option<usize>) {
-    let mut chain = Vec::new();
+    // Composed from `j` inwards: x_j = alpha + beta * x_at.
+    let (mut alpha, mut beta) = (0.0, 1.0);
     let mut at = j;
-    let (mut alpha, mut beta, root) = loop {
+    let mut steps = 0;
+    let root = loop {
         match vars.get(at).copied() {
-            Some(Var::Root) => break (0.0, 1.0, Some(at)),
-            Some(Var::Fixed(v)) => break (v, 0.0, None),
-            Some(Var::Dep { parent, .. }) if chain.len() <= vars.len() => {
-                chain.push(at);
-                at = parent;
+            Some(Var::Root) => break Some(at),
+            Some(Var::Fixed(v)) => {
+                alpha += beta * v;
+                beta = 0.0;
+                break None;
             }
-            _ => break (0.0, 0.0, None),
+            Some(Var::Dep {
+                alpha: a,
+                beta: b,
+                parent,
+            }) if steps <= vars.len() => {
+                alpha += beta * a;
+                beta *= b;
+                at = parent;
+                steps += 1;
+            }
+            _ => {
+                alpha = 0.0;
+                beta = 0.0;
+                break None;
+            }
         }
     };
-    // Compose from the root outwards.
-    for &c in chain.iter().rev() {
-        if let Some(Var::Dep {
-            alpha: a, beta: b, ..
-        }) = vars.get(c).copied()
-        {
-            alpha = a + b * alpha;
-            beta *= b;
-            if let Some(v) = vars.get_mut(c) {
-                *v = match root {
-                    Some(r) => Var::Dep {
-                        alpha,
-                        beta,
-                        parent: r,
-                    },
-                    None => Var::Fixed(alpha),
-                };
-            }
+    if steps > 1 {
+        if let Some(v) = vars.get_mut(j) {
+            *v = match root {
+                Some(r) => Var::Dep {
+                    alpha,
+                    beta,
+                    parent: r,
+                },
+                None => Var::Fixed(alpha),
+            };
         }
     }
     (alpha, beta, root)
@@ -400,14 +408,16 @@ pub fn reduce<'a, 'p>(pr: &'a Prepared<'p>, active: &[bool], lu: bool) -> Option
             }
         }
         let tiny = 1e-12 * amax;
-        let live: Vec<(usize, f64)> = terms
-            .iter()
-            .take(nt)
-            .copied()
-            .filter(|t| t.1.abs() > tiny)
-            .collect();
+        let mut live = [(usize::MAX, 0.0); 2];
+        let mut nl = 0;
+        for t in terms.iter().take(nt).filter(|t| t.1.abs() > tiny) {
+            if let Some(l) = live.get_mut(nl) {
+                *l = *t;
+                nl += 1;
+            }
+        }
         let rhs = p.b.get(i)? - c0;
-        match live.as_slice() {
+        match live.get(..nl).unwrap_or(&[]) {
             [] => redundant.push(i),
             [(k, g)] => {
                 *vars.get_mut(*k)? = Var::Fixed(rhs / g);
@@ -462,10 +472,14 @@ pub fn reduce<'a, 'p>(pr: &'a Prepared<'p>, active: &[bool], lu: bool) -> Option
         let r = r?;
         Some((*pos.get(r)?, be))
     };
-    let mut pr_d = DMatrix::<f64>::zeros(nr, nr);
+    // (An LP has no Hessian: its reduced one is empty.)
+    let np = if pr.is_lp() { 0 } else { nr };
+    let mut pr_d = DMatrix::<f64>::zeros(np, np);
+    let mut touched: Vec<(usize, usize)> = Vec::with_capacity(pr.pent.len());
     for &(r, c, v) in &pr.pent {
         if let (Some((ur, br)), Some((uc, bc))) = (tcol(r), tcol(c)) {
             add(&mut pr_d, ur, uc, br * bc * v);
+            touched.push((ur, uc));
         }
     }
     let mut ar = DMatrix::<f64>::zeros(nk, nr);
@@ -476,14 +490,22 @@ pub fn reduce<'a, 'p>(pr: &'a Prepared<'p>, active: &[bool], lu: bool) -> Option
             }
         }
     }
-    // 2. Roots whose Hessian is a positive diagonal alone are condensed.
-    let pmax = pr_d.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    // 2. Roots whose Hessian is a positive diagonal alone are condensed
+    // (only the entries written can be nonzero).
+    let at = |r: usize, c: usize| pr_d.get((r, c)).copied().unwrap_or(0.0);
+    let pmax = touched
+        .iter()
+        .fold(0.0f64, |a, &(r, c)| a.max(at(r, c).abs()));
+    let mut off_diag = vec![false; nr];
+    for &(r, c) in &touched {
+        if r != c && at(r, c) != 0.0 {
+            if let Some(o) = off_diag.get_mut(r) {
+                *o = true;
+            }
+        }
+    }
     let cond: Vec<bool> = (0..nr)
-        .map(|u| {
-            let d = pr_d.get((u, u)).copied().unwrap_or(0.0);
-            d > 1e-8 * pmax.max(1e-300)
-                && (0..nr).all(|w| w == u || pr_d.get((u, w)).copied().unwrap_or(0.0) == 0.0)
-        })
+        .map(|u| at(u, u) > 1e-8 * pmax.max(1e-300) && !off_diag.get(u).copied().unwrap_or(true))
         .collect();
     let dense: Vec<usize> = (0..nr)
         .filter(|u| !cond.get(*u).copied().unwrap_or(false))
