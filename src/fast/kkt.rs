@@ -227,11 +227,28 @@ pub struct Factor<'a, 'p> {
     dense: Vec<usize>,
     diag: Vec<usize>,
     inv_d: Vec<f64>,
+    /// The condensed roots' columns of the kept rows.
+    dcol: DiagCols,
     /// The reduced problem: Hessian, linear term, kept rows and their
     /// right side.
     pr_d: DMatrix<f64>,
     ar: DMatrix<f64>,
     lu: Solver,
+}
+
+/// Sparse columns: column `a`'s `(row, value)` are
+/// `entries[start[a]..start[a + 1]]`, by row.
+struct DiagCols {
+    start: Vec<usize>,
+    entries: Vec<(usize, f64)>,
+}
+
+impl DiagCols {
+    fn col(&self, a: usize) -> &[(usize, f64)] {
+        let s = self.start.get(a).copied().unwrap_or(0);
+        let e = self.start.get(a + 1).copied().unwrap_or(s);
+        self.entries.get(s..e).unwrap_or(&[])
+    }
 }
 
 /// How the reduced system is solved.
@@ -272,10 +289,10 @@ const BLOCK_TOL: f64 = 1e-13;
 impl Blocks {
     fn new(
         dense: &[usize],
-        diag: &[usize],
         inv_d: &[f64],
         pr_d: &DMatrix<f64>,
         ar: &DMatrix<f64>,
+        dcol: &DiagCols,
         nk: usize,
     ) -> Option<Blocks> {
         let nd = dense.len();
@@ -283,15 +300,10 @@ impl Blocks {
         for t in 0..nk {
             *c.get_mut(t * nk + t)? = EPS;
         }
-        let mut col = Vec::with_capacity(nk);
-        for (&u, &iw) in diag.iter().zip(inv_d) {
-            col.clear();
-            col.extend((0..nk).filter_map(|t| {
-                let v = ar.get((t, u)).copied().unwrap_or(0.0);
-                (v != 0.0).then_some((t, v))
-            }));
-            for &(t1, v1) in &col {
-                for &(t2, v2) in &col {
+        for (a, &iw) in inv_d.iter().enumerate() {
+            let col = dcol.col(a);
+            for &(t1, v1) in col {
+                for &(t2, v2) in col {
                     *c.get_mut(t1 * nk + t2)? += v1 * v2 * iw;
                 }
             }
@@ -520,10 +532,25 @@ pub fn reduce<'a, 'p>(pr: &'a Prepared<'p>, active: &[bool], lu: bool) -> Option
         .map(|&u| 1.0 / pr_d.get((u, u)).copied().unwrap_or(1.0))
         .collect();
     let _ = redundant;
+    // The condensed roots' columns of the kept rows, their nonzeros only.
+    let mut dcols = Vec::new();
+    let mut dcol_start = Vec::with_capacity(diag.len() + 1);
+    dcol_start.push(0);
+    for &u in &diag {
+        dcols.extend((0..nk).filter_map(|t| {
+            let v = ar.get((t, u)).copied().unwrap_or(0.0);
+            (v != 0.0).then_some((t, v))
+        }));
+        dcol_start.push(dcols.len());
+    }
+    let dcol = DiagCols {
+        start: dcol_start,
+        entries: dcols,
+    };
     let lu = if dim == 0 || !lu {
         Solver::Empty
     } else {
-        factorise(pr.is_lp(), &dense, &diag, &inv_d, &pr_d, &ar)?
+        factorise(pr.is_lp(), &dense, &diag, &inv_d, &pr_d, &ar, &dcol)?
     };
     Some(Factor {
         pr,
@@ -536,6 +563,7 @@ pub fn reduce<'a, 'p>(pr: &'a Prepared<'p>, active: &[bool], lu: bool) -> Option
         dense,
         diag,
         inv_d,
+        dcol,
         pr_d,
         ar,
         lu,
@@ -555,6 +583,7 @@ fn factorise(
     inv_d: &[f64],
     pr_d: &DMatrix<f64>,
     ar: &DMatrix<f64>,
+    dcol: &DiagCols,
 ) -> Option<Solver> {
     let (nd, nk) = (dense.len(), ar.nrows());
     // An LP has no Hessian, so no condensed roots: `ar` is `A_d`.
@@ -564,7 +593,7 @@ fn factorise(
         }
     }
     if !lp {
-        if let Some(b) = Blocks::new(dense, diag, inv_d, pr_d, ar, nk) {
+        if let Some(b) = Blocks::new(dense, inv_d, pr_d, ar, dcol, nk) {
             return Some(Solver::Blocks(b));
         }
     }
@@ -631,11 +660,13 @@ impl<'p> Factor<'_, 'p> {
             *rhs.get_mut(a)? = *ru.get(w)?;
         }
         for t in 0..nk {
-            let mut v = *ry.get(t)?;
-            for (&w, &iw) in self.diag.iter().zip(&self.inv_d) {
-                v -= self.ar.get((t, w)).copied().unwrap_or(0.0) * iw * ru.get(w)?;
+            *rhs.get_mut(nd + t)? = *ry.get(t)?;
+        }
+        for (a, (&w, &iw)) in self.diag.iter().zip(&self.inv_d).enumerate() {
+            let rw = *ru.get(w)?;
+            for &(t, v) in self.dcol.col(a) {
+                *rhs.get_mut(nd + t)? -= v * iw * rw;
             }
-            *rhs.get_mut(nd + t)? = v;
         }
         let d: Vec<f64> = match &self.lu {
             Solver::Empty => Vec::new(),
@@ -660,10 +691,10 @@ impl<'p> Factor<'_, 'p> {
         let dy: Vec<f64> = (0..nk)
             .map(|t| d.get(nd + t).copied().unwrap_or(0.0))
             .collect();
-        for (&w, &iw) in self.diag.iter().zip(&self.inv_d) {
+        for (a, (&w, &iw)) in self.diag.iter().zip(&self.inv_d).enumerate() {
             let mut v = *ru.get(w)?;
-            for (t, dyt) in dy.iter().enumerate() {
-                v -= self.ar.get((t, w)).copied().unwrap_or(0.0) * dyt;
+            for &(t, c) in self.dcol.col(a) {
+                v -= c * dy.get(t)?;
             }
             *du.get_mut(w)? = iw * v;
         }
