@@ -237,7 +237,7 @@ impl Builder {
     }
 
     /// An equality row `entries · x = rhs`.
-    pub fn eq(&mut self, info: RowInfo, entries: Vec<(usize, f64)>, rhs: f64) {
+    pub fn eq(&mut self, info: RowInfo, entries: &[(usize, f64)], rhs: f64) {
         if let Some(r) = &mut self.refill {
             let k = r.next_zero;
             r.next_zero += 1;
@@ -245,20 +245,20 @@ impl Builder {
                 r.ok = false;
                 return;
             }
-            r.row(k, info, &entries, rhs);
+            r.row(k, info, entries, rhs);
             return;
         }
         let value_at = self.next_value_at.take();
         self.zero.push(Pending {
             info,
-            entries,
+            entries: entries.to_vec(),
             rhs,
             value_at,
         });
     }
 
     /// An inequality row `entries · x <= rhs`.
-    pub fn le(&mut self, info: RowInfo, entries: Vec<(usize, f64)>, rhs: f64) {
+    pub fn le(&mut self, info: RowInfo, entries: &[(usize, f64)], rhs: f64) {
         if let Some(r) = &mut self.refill {
             let k = r.next_nonneg;
             r.next_nonneg += 1;
@@ -266,13 +266,13 @@ impl Builder {
                 r.ok = false;
                 return;
             }
-            r.row(r.p.n_zero + k, info, &entries, rhs);
+            r.row(r.p.n_zero + k, info, entries, rhs);
             return;
         }
         let value_at = self.next_value_at.take();
         self.nonneg.push(Pending {
             info,
-            entries,
+            entries: entries.to_vec(),
             rhs,
             value_at,
         });

@@ -177,7 +177,7 @@ pub(crate) fn criterion(
                         span: c.span,
                         kind: RowKind::Epigraph(e),
                     },
-                    vec![(e.idx(), elem_coef(lay, nums, q, e)), (t, -1.0)],
+                    &[(e.idx(), elem_coef(lay, nums, q, e)), (t, -1.0)],
                     0.0,
                 );
             }

@@ -121,7 +121,7 @@ pub(super) fn equilibrium(b: &mut Builder, model: &Model, lay: &Layout, nums: &N
                         comp: comp as u8,
                     },
                 },
-                entries,
+                &entries,
                 -known / scale,
             );
         }
@@ -150,7 +150,7 @@ pub(super) fn couples(b: &mut Builder, model: &Model, lay: &Layout, nums: &Numbe
                 span: c.span,
                 kind: RowKind::Couple,
             },
-            entries,
+            &entries,
             0.0,
         );
     }
@@ -170,7 +170,7 @@ pub(super) fn hinges(b: &mut Builder, model: &Model, lay: &Layout, nums: &Number
             .unwrap_or_else(Vector3::zeros);
         let entries = (0..3)
             .filter_map(|k| lay.moment_col(j.idx(), k).zip(n.get(k).copied()))
-            .collect();
+            .collect::<Vec<_>>();
         let name = b.name(|| format!("{}.hinge: no moment about its axis", jt.name));
         b.eq(
             RowInfo {
@@ -178,7 +178,7 @@ pub(super) fn hinges(b: &mut Builder, model: &Model, lay: &Layout, nums: &Number
                 span: a.span,
                 kind: RowKind::Hinge(j),
             },
-            entries,
+            &entries,
             0.0,
         );
     }
@@ -252,7 +252,7 @@ pub(super) fn twists(b: &mut Builder, model: &Model, lay: &Layout, nums: &Number
                         scale,
                     },
                 },
-                entries,
+                &entries,
                 0.0,
             );
         }
@@ -400,9 +400,9 @@ fn linear_bound(
     };
     let entries = vec![(col, sign * coef)];
     if eq {
-        b.eq(info, entries, sign * rhs);
+        b.eq(info, &entries, sign * rhs);
     } else {
-        b.le(info, entries, sign * rhs);
+        b.le(info, &entries, sign * rhs);
     }
 }
 
@@ -503,7 +503,10 @@ fn friction_cone(
             span: bd.span,
             kind,
         },
-        n.iter().enumerate().map(|(k, v)| (col(k), -v)).collect(),
+        &n.iter()
+            .enumerate()
+            .map(|(k, v)| (col(k), -v))
+            .collect::<Vec<_>>(),
         0.0,
     );
     let row = |v: Vector3<f64>, s: f64| {
@@ -600,11 +603,15 @@ fn criteria_row(
             factor,
         },
     };
-    let entries = l.lin.into_iter().map(|(c, x)| (c, sign * x)).collect();
+    let entries = l
+        .lin
+        .into_iter()
+        .map(|(c, x)| (c, sign * x))
+        .collect::<Vec<_>>();
     if bd.cmp == Cmp::Eq {
-        b.eq(info, entries, sign * v / scale);
+        b.eq(info, &entries, sign * v / scale);
     } else {
-        b.le(info, entries, sign * v / scale);
+        b.le(info, &entries, sign * v / scale);
     }
 }
 
@@ -618,7 +625,7 @@ pub(super) fn tension(b: &mut Builder, model: &Model) {
                 span: el.span,
                 kind: RowKind::NonNeg(e),
             },
-            vec![(e.idx(), -1.0)],
+            &[(e.idx(), -1.0)],
             0.0,
         );
     }
