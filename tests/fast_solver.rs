@@ -86,7 +86,11 @@ fn guess(p: &StageProblem, active: &[usize], x: Vec<f64>) -> Guess {
     for k in active {
         a[*k] = true;
     }
-    Guess { active: a, x }
+    Guess {
+        active: a,
+        x,
+        z: Vec::new(),
+    }
 }
 
 /// The `<=` rows of a three-muscle min-max LP in columns x0 x1 x2 t: each

@@ -11,6 +11,9 @@ use crate::lower::StageProblem;
 pub struct Guess {
     pub active: Vec<bool>,
     pub x: Vec<f64>,
+    /// The multipliers the next solve starts from (every row's; empty:
+    /// from 0).
+    pub z: Vec<f64>,
 }
 
 /// The active set of an interior-point answer `(x, s, z)`: a `<=` row is
@@ -31,6 +34,7 @@ pub fn from_interior(p: &StageProblem, x: &[f64], s: &[f64], z: &[f64]) -> Guess
     Guess {
         active,
         x: x.to_vec(),
+        z: z.to_vec(),
     }
 }
 

@@ -727,14 +727,26 @@ impl<'p> Factor<'_, 'p> {
     /// The answer `(x, z)` from the start `x0`, refined against the
     /// unregularised reduced system.
     pub fn solve(&self, x0: &[f64]) -> Option<(Vec<f64>, Vec<f64>)> {
-        self.solve_data(&self.pr.p.q, &self.pr.p.b, x0)
+        self.solve_from(x0, &[])
+    }
+
+    /// [`Factor::solve`] from the multipliers `z0` as well (every row's,
+    /// as [`Factor::solve`] returns them; empty: from 0). Where the held
+    /// rows leave the multipliers free (a degenerate vertex), the answer's
+    /// are then those nearest `z0`: the previous posture's, which were
+    /// dual feasible.
+    pub fn solve_from(&self, x0: &[f64], z0: &[f64]) -> Option<(Vec<f64>, Vec<f64>)> {
+        self.refine(&self.pr.p.q, &self.pr.p.b, x0, z0)
     }
 
     /// The answer of the held rows' system with the data `q` and `b` in
     /// place of the problem's (same matrices): `Px + q + Aᵀz = 0` and
     /// `A_W x = b_W`, from the start `x0`.
     pub fn solve_data(&self, q: &[f64], b: &[f64], x0: &[f64]) -> Option<(Vec<f64>, Vec<f64>)> {
-        let nk = self.kept.len();
+        self.refine(q, b, x0, &[])
+    }
+
+    fn refine(&self, q: &[f64], b: &[f64], x0: &[f64], z0: &[f64]) -> Option<(Vec<f64>, Vec<f64>)> {
         let nr = self.roots.len();
         let alpha = if std::ptr::eq(b, self.pr.p.b.as_slice()) {
             self.sub.iter().map(|s| s.0).collect()
@@ -768,7 +780,11 @@ impl<'p> Factor<'_, 'p> {
             .iter()
             .map(|&j| x0.get(j).copied().unwrap_or(0.0))
             .collect();
-        let mut y = vec![0.0; nk];
+        let mut y: Vec<f64> = self
+            .kept
+            .iter()
+            .map(|&i| z0.get(i).copied().unwrap_or(0.0))
+            .collect();
         let qr = DVector::from_vec(qr);
         let br = DVector::from_vec(br);
         let lp = self.pr.is_lp();

@@ -74,12 +74,13 @@ pub fn solve(p: &StageProblem, guess: &Guess, max_repairs: usize) -> Result<Cert
     };
     let mut active = guess.active.clone();
     let mut x0 = guess.x.clone();
+    let mut z0 = guess.z.clone();
     let mut last = Rejected::Singular;
     for repairs in 0..=max_repairs {
         let Some(f) = kkt::factor(&prep, &active) else {
             return Err(Rejected::Singular);
         };
-        let Some((x, z)) = f.solve(&x0) else {
+        let Some((x, z)) = f.solve_from(&x0, &z0) else {
             return Err(Rejected::Singular);
         };
         let cert = certify::check(p, &x, &z);
@@ -88,6 +89,7 @@ pub fn solve(p: &StageProblem, guess: &Guess, max_repairs: usize) -> Result<Cert
                 next: Guess {
                     active: active.clone(),
                     x: x.clone(),
+                    z: z.clone(),
                 },
                 x,
                 z,
@@ -99,6 +101,7 @@ pub fn solve(p: &StageProblem, guess: &Guess, max_repairs: usize) -> Result<Cert
             return Err(Rejected::Certificate(cert));
         }
         x0 = x;
+        z0 = z;
         last = Rejected::Certificate(cert);
     }
     Err(last)
@@ -162,6 +165,7 @@ pub fn vertex(p: &StageProblem, c: Certified, tries: usize) -> Certified {
         next: Guess {
             active: at.next.active,
             x: x.clone(),
+            z: z.clone(),
         },
         x,
         z,
