@@ -572,10 +572,14 @@ pub fn reduce<'a, 'p>(pr: &'a Prepared<'p>, active: &[bool], lu: bool) -> Option
 /// The reduced system's factorisation: an LP's nondegenerate vertex by its
 /// square rows, a QP by [`Blocks`], anything else (a degenerate vertex or a
 /// face of an LP, or a block that is not definite enough) by the LU of the
-/// KKT matrix. (At a degenerate vertex the multipliers are not unique; the
-/// Gram matrix of the rows gives those of least norm, which failed the
-/// dual sign on 15 of the 1,001 hip postures where the KKT matrix's
-/// refined ones pass: measured and left.)
+/// KKT matrix. (At a degenerate vertex the multipliers are not unique.
+/// Through the Gram matrix of the rows, `du = G⁻¹Aᵀry` and `dy = A G⁻¹ru`,
+/// one Cholesky of order `nd`, 9 of the 1,001 hip postures and 11 of the
+/// 81 axial ones fell back, where the KKT matrix's refined answer passes
+/// on all but 0 and 2 (both started from the previous multipliers): the
+/// rows of the new posture's vertex no longer meet in one point, and the
+/// regularised matrix carries that into the multipliers. Measured and
+/// left.)
 fn factorise(
     lp: bool,
     dense: &[usize],
