@@ -735,10 +735,7 @@ impl<'p> Factor<'_, 'p> {
     }
 
     /// [`Factor::solve`] from the multipliers `z0` as well (every row's,
-    /// as [`Factor::solve`] returns them; empty: from 0). Where the held
-    /// rows leave the multipliers free (a degenerate vertex), the answer's
-    /// are then those nearest `z0`: the previous posture's, which were
-    /// dual feasible.
+    /// as [`Factor::solve`] returns them; empty: from 0).
     pub fn solve_from(&self, x0: &[f64], z0: &[f64]) -> Option<(Vec<f64>, Vec<f64>)> {
         self.refine(&self.pr.p.q, &self.pr.p.b, x0, z0)
     }

@@ -74,7 +74,15 @@ pub fn solve(p: &StageProblem, guess: &Guess, max_repairs: usize) -> Result<Cert
     };
     let mut active = guess.active.clone();
     let mut x0 = guess.x.clone();
-    let mut z0 = guess.z.clone();
+    // A QP starts from the previous multipliers as well. An LP does not:
+    // at its degenerate vertices the regularised step from them moved the
+    // answer off the vertex (4,449 failed certificates on the 1,001 hip
+    // postures instead of 330, and repairs for most postures).
+    let mut z0 = if prep.is_lp() {
+        Vec::new()
+    } else {
+        guess.z.clone()
+    };
     let mut last = Rejected::Singular;
     for repairs in 0..=max_repairs {
         let Some(f) = kkt::factor(&prep, &active) else {
@@ -101,7 +109,9 @@ pub fn solve(p: &StageProblem, guess: &Guess, max_repairs: usize) -> Result<Cert
             return Err(Rejected::Certificate(cert));
         }
         x0 = x;
-        z0 = z;
+        if !prep.is_lp() {
+            z0 = z;
+        }
         last = Rejected::Certificate(cert);
     }
     Err(last)
