@@ -29,7 +29,11 @@
 //!    the vertex or face it was on. An LP at a vertex (as many roots left
 //!    as kept rows) skips the KKT matrix: the square kept rows alone give
 //!    the answer, their transpose the multipliers, with one LU
-//!    ([`super::dense::Lu`]) of half the order.
+//!    ([`super::dense::Lu`]) of half the order. A QP, and an LP at a
+//!    degenerate vertex, factorise the KKT matrix by its two definite
+//!    blocks (two Cholesky factorisations, [`super::dense::Chol`]); only
+//!    an LP's face, or a block too near singular, takes the LU of the
+//!    whole matrix.
 //!
 //! The multipliers of the eliminated rows are read back from the
 //! stationarity of their columns, one column with a single unknown
@@ -256,8 +260,8 @@ enum Solver {
     /// An LP whose held rows fix as many roots as are left (a vertex):
     /// the square `A_r` itself, `A_r du = ry` and `A_rᵀ dy = ru`, exact.
     Square(Lu),
-    /// A QP: the regularised, condensed KKT matrix by blocks, see
-    /// [`Blocks`].
+    /// A QP, or an LP's degenerate vertex: the regularised, condensed KKT
+    /// matrix by blocks, see [`Blocks`].
     Blocks(Blocks),
     /// The regularised, condensed KKT matrix (symmetric), where neither
     /// of the above applies.
@@ -266,17 +270,21 @@ enum Solver {
     Empty,
 }
 
-/// A QP's regularised, condensed KKT matrix `[H Bᵀ; B -C]`, `H = P_dd +
+/// The regularised, condensed KKT matrix `[H Bᵀ; B -C]`, `H = P_dd +
 /// DELTA` over the dense roots, `B = A_d` and `C = A_D P_D⁻¹ A_Dᵀ + EPS`
 /// over the kept rows, by block elimination: `C = L Lᵀ`, `W = L⁻¹ B`, and
 /// the Schur complement `H + WᵀW = M Mᵀ`. Both blocks are positive
 /// definite (the matrix is quasi-definite), so two Cholesky
 /// factorisations of orders `nk` and `nd` replace an LU of order
-/// `nd + nk`; it is the same matrix, solved in another order.
+/// `nd + nk`; it is the same matrix, solved in another order. An LP
+/// condenses nothing (`C = EPS I`, `L = √EPS I`): its Schur complement is
+/// `DELTA + AᵀA / EPS`, which is definite only where the rows fix every
+/// root (a vertex); on a face a pivot fails [`BLOCK_TOL`].
 struct Blocks {
     nd: usize,
     nk: usize,
-    c: Chol,
+    /// `L`; `None` where nothing is condensed (an LP): `C = EPS I`.
+    c: Option<Chol>,
     /// `W` by columns: `nd` columns of `nk`.
     w: Vec<f64>,
     h: Chol,
@@ -296,25 +304,31 @@ impl Blocks {
         nk: usize,
     ) -> Option<Blocks> {
         let nd = dense.len();
-        let mut c = vec![0.0; nk * nk];
-        for t in 0..nk {
-            *c.get_mut(t * nk + t)? = EPS;
-        }
-        for (a, &iw) in inv_d.iter().enumerate() {
-            let col = dcol.col(a);
-            for &(t1, v1) in col {
-                for &(t2, v2) in col {
-                    *c.get_mut(t1 * nk + t2)? += v1 * v2 * iw;
+        let c = if inv_d.is_empty() {
+            None
+        } else {
+            let mut c = vec![0.0; nk * nk];
+            for t in 0..nk {
+                *c.get_mut(t * nk + t)? = EPS;
+            }
+            for (a, &iw) in inv_d.iter().enumerate() {
+                let col = dcol.col(a);
+                for &(t1, v1) in col {
+                    for &(t2, v2) in col {
+                        *c.get_mut(t1 * nk + t2)? += v1 * v2 * iw;
+                    }
                 }
             }
-        }
-        let c = Chol::new(nk, c, BLOCK_TOL)?;
+            Some(Chol::new(nk, c, BLOCK_TOL)?)
+        };
         let mut w = vec![0.0; nd * nk];
         for (&u, wa) in dense.iter().zip(w.chunks_exact_mut(nk.max(1))) {
-            for (t, e) in wa.iter_mut().enumerate() {
-                *e = ar.get((t, u)).copied().unwrap_or(0.0);
+            let col = ar.column(u);
+            wa.copy_from_slice(col.as_slice());
+            match &c {
+                Some(c) => c.forward(wa)?,
+                None => wa.iter_mut().for_each(|e| *e /= EPS.sqrt()),
             }
-            c.forward(wa)?;
         }
         let mut h = vec![0.0; nd * nd];
         for (a, &u) in dense.iter().enumerate() {
@@ -334,12 +348,34 @@ impl Blocks {
         Some(Blocks { nd, nk, c, w, h })
     }
 
+    /// `L⁻¹ x`.
+    fn forward(&self, x: &mut [f64]) -> Option<()> {
+        match &self.c {
+            Some(c) => c.forward(x),
+            None => {
+                x.iter_mut().for_each(|e| *e /= EPS.sqrt());
+                Some(())
+            }
+        }
+    }
+
+    /// `L⁻ᵀ x`.
+    fn backward(&self, x: &mut [f64]) -> Option<()> {
+        match &self.c {
+            Some(c) => c.backward(x),
+            None => {
+                x.iter_mut().for_each(|e| *e /= EPS.sqrt());
+                Some(())
+            }
+        }
+    }
+
     /// `[du_d; dy]` for `[r1; r2]`.
     fn solve(&self, r1: &[f64], r2: &[f64]) -> Option<Vec<f64>> {
         let (nd, nk) = (self.nd, self.nk);
         // t = L⁻¹ r2, then (H + WᵀW) a = r1 + Wᵀ t.
         let mut t = r2.get(..nk)?.to_vec();
-        self.c.forward(&mut t)?;
+        self.forward(&mut t)?;
         let mut a: Vec<f64> = r1.get(..nd)?.to_vec();
         for (e, wa) in a.iter_mut().zip(self.w.chunks_exact(nk.max(1))) {
             *e += wa.iter().zip(&t).map(|(x, y)| x * y).sum::<f64>();
@@ -352,7 +388,7 @@ impl Blocks {
                 *e += x * aa;
             }
         }
-        self.c.backward(&mut b)?;
+        self.backward(&mut b)?;
         a.extend(b);
         a.iter().all(|v| v.is_finite()).then_some(a)
     }
@@ -570,16 +606,18 @@ pub fn reduce<'a, 'p>(pr: &'a Prepared<'p>, active: &[bool], lu: bool) -> Option
     })
 }
 /// The reduced system's factorisation: an LP's nondegenerate vertex by its
-/// square rows, a QP by [`Blocks`], anything else (a degenerate vertex or a
-/// face of an LP, or a block that is not definite enough) by the LU of the
-/// KKT matrix. (At a degenerate vertex the multipliers are not unique.
-/// Through the Gram matrix of the rows, `du = G⁻¹Aᵀry` and `dy = A G⁻¹ru`,
-/// one Cholesky of order `nd`, 9 of the 1,001 hip postures and 11 of the
-/// 81 axial ones fell back, where the KKT matrix's refined answer passes
-/// on all but 0 and 2 (both started from the previous multipliers): the
-/// rows of the new posture's vertex no longer meet in one point, and the
-/// regularised matrix carries that into the multipliers. Measured and
-/// left.)
+/// square rows; a QP, and an LP's degenerate vertex (more kept rows than
+/// roots), by [`Blocks`]; anything else (a face of an LP, or a block that
+/// is not definite enough) by the LU of the KKT matrix.
+///
+/// At a degenerate vertex the multipliers are not unique, and how they are
+/// chosen decides the certificate. Through the Gram matrix of the rows
+/// without regularisation (`du = G⁻¹Aᵀry`, `dy = A G⁻¹ru`), 9 of the 1,001
+/// hip postures and 11 of the 81 axial ones fell back: the rows of the new
+/// posture's vertex no longer meet in one point, and the regularised
+/// matrix carries that into the multipliers (`dy = (A du - ry) / EPS`).
+/// The blocks keep the regularisation: 0 and 2 fell back, as with the LU
+/// of the whole matrix (measured).
 fn factorise(
     lp: bool,
     dense: &[usize],
@@ -596,7 +634,7 @@ fn factorise(
             return Some(Solver::Square(lu));
         }
     }
-    if !lp {
+    if !lp || nd < nk {
         if let Some(b) = Blocks::new(dense, inv_d, pr_d, ar, dcol, nk) {
             return Some(Solver::Blocks(b));
         }
