@@ -233,9 +233,10 @@ pub struct Factor<'a, 'p> {
     inv_d: Vec<f64>,
     /// The condensed roots' columns of the kept rows.
     dcol: DiagCols,
-    /// The reduced problem: Hessian, linear term, kept rows and their
-    /// right side.
-    pr_d: DMatrix<f64>,
+    /// The nonzeros `(row, column, value)` of `pr_d`.
+    p_nz: Vec<(usize, usize, f64)>,
+    /// The reduced problem's kept rows (its Hessian is `p_nz`; the linear
+    /// term and right side depend on the data).
     ar: DMatrix<f64>,
     lu: Solver,
 }
@@ -555,6 +556,15 @@ pub fn reduce<'a, 'p>(pr: &'a Prepared<'p>, active: &[bool], lu: bool) -> Option
     let cond: Vec<bool> = (0..nr)
         .map(|u| at(u, u) > 1e-8 * pmax.max(1e-300) && !off_diag.get(u).copied().unwrap_or(true))
         .collect();
+    // The reduced Hessian's nonzeros, by row then column, for the
+    // refinement's products.
+    touched.sort_unstable();
+    touched.dedup();
+    let p_nz: Vec<(usize, usize, f64)> = touched
+        .iter()
+        .map(|&(r, c)| (r, c, at(r, c)))
+        .filter(|e| e.2 != 0.0)
+        .collect();
     let dense: Vec<usize> = (0..nr)
         .filter(|u| !cond.get(*u).copied().unwrap_or(false))
         .collect();
@@ -600,7 +610,7 @@ pub fn reduce<'a, 'p>(pr: &'a Prepared<'p>, active: &[bool], lu: bool) -> Option
         diag,
         inv_d,
         dcol,
-        pr_d,
+        p_nz,
         ar,
         lu,
     })
@@ -831,7 +841,15 @@ impl<'p> Factor<'_, 'p> {
             let (uv, yv) = (DVector::from_column_slice(u), DVector::from_column_slice(y));
             let mut ru = -&qr;
             if !lp {
-                ru -= &self.pr_d * &uv;
+                let mut pu = vec![0.0; u.len()];
+                for &(r, c, v) in &self.p_nz {
+                    if let (Some(e), Some(uc)) = (pu.get_mut(r), u.get(c)) {
+                        *e += v * uc;
+                    }
+                }
+                for (e, p) in ru.iter_mut().zip(&pu) {
+                    *e -= p;
+                }
             }
             ru -= self.ar.tr_mul(&yv);
             let ry = &br - &self.ar * &uv;
