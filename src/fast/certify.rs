@@ -55,32 +55,26 @@ fn inf_norm(v: &[f64]) -> f64 {
     v.iter().fold(0.0f64, |a, x| a.max(x.abs()))
 }
 
-/// `y += A x` (CSC).
-fn a_times(a: &clarabel::algebra::CscMatrix<f64>, x: &[f64], y: &mut [f64]) {
-    for (c, xc) in x.iter().enumerate().take(a.n) {
+/// `ax += A x` and `atz += Aᵀ z` (CSC), in one pass over `A`.
+fn both_products(
+    a: &clarabel::algebra::CscMatrix<f64>,
+    x: &[f64],
+    z: &[f64],
+    ax: &mut [f64],
+    atz: &mut [f64],
+) {
+    for (c, (xc, yc)) in x.iter().zip(atz.iter_mut()).enumerate().take(a.n) {
         let (Some(&s), Some(&e)) = (a.colptr.get(c), a.colptr.get(c + 1)) else {
             continue;
         };
-        for k in s..e {
-            if let (Some(&r), Some(&v)) = (a.rowval.get(k), a.nzval.get(k)) {
-                if let Some(yr) = y.get_mut(r) {
-                    *yr += v * xc;
-                }
-            }
-        }
-    }
-}
-
-/// `y += Aᵀ z` (CSC).
-fn at_times(a: &clarabel::algebra::CscMatrix<f64>, z: &[f64], y: &mut [f64]) {
-    for (c, yc) in y.iter_mut().enumerate().take(a.n) {
-        let (Some(&s), Some(&e)) = (a.colptr.get(c), a.colptr.get(c + 1)) else {
+        let (Some(rows), Some(vals)) = (a.rowval.get(s..e), a.nzval.get(s..e)) else {
             continue;
         };
-        for k in s..e {
-            if let (Some(&r), Some(&v)) = (a.rowval.get(k), a.nzval.get(k)) {
-                *yc += v * z.get(r).copied().unwrap_or(0.0);
+        for (&r, &v) in rows.iter().zip(vals) {
+            if let Some(yr) = ax.get_mut(r) {
+                *yr += v * xc;
             }
+            *yc += v * z.get(r).copied().unwrap_or(0.0);
         }
     }
 }
@@ -112,10 +106,9 @@ pub fn check(p: &StageProblem, x: &[f64], z: &[f64]) -> Certificate {
         }
     }
     let mut ax = vec![0.0; p.b.len()];
-    a_times(&p.a, x, &mut ax);
-    let s: Vec<f64> = p.b.iter().zip(&ax).map(|(b, a)| b - a).collect();
     let mut atz = vec![0.0; n];
-    at_times(&p.a, z, &mut atz);
+    both_products(&p.a, x, z, &mut ax, &mut atz);
+    let s: Vec<f64> = p.b.iter().zip(&ax).map(|(b, a)| b - a).collect();
     let xpx: f64 = x.iter().zip(&px).map(|(a, b)| a * b).sum();
     let qx: f64 = p.q.iter().zip(x).map(|(a, b)| a * b).sum();
     let bz: f64 = p.b.iter().zip(z).map(|(a, b)| a * b).sum();
