@@ -176,6 +176,7 @@ fn a_wrong_guess_falls_back_to_clarabels_answer() {
             active: vec![true; p.n_nonneg],
             x: vec![0.0; p.q.len()],
             z: Vec::new(),
+            order: None,
         };
         match pelv::fast::solve(&p, &guess, 0) {
             Err(pelv::fast::Rejected::Certificate(cert)) => assert!(!cert.passed()),

@@ -49,6 +49,7 @@ fn problem(p: &[f64], q: &[f64], eq: &[(&[f64], f64)], le: &[(&[f64], f64)]) -> 
         unit: String::new(),
     };
     StageProblem {
+        pattern: 0,
         stage: StageId(0),
         name: "test".into(),
         kind: if p.iter().any(|v| *v != 0.0) {
@@ -90,6 +91,7 @@ fn guess(p: &StageProblem, active: &[usize], x: Vec<f64>) -> Guess {
         active: a,
         x,
         z: Vec::new(),
+        order: None,
     }
 }
 

@@ -14,6 +14,9 @@ pub struct Guess {
     /// The multipliers the next solve starts from (every row's; empty:
     /// from 0).
     pub z: Vec<f64>,
+    /// The row order of the problem it was certified on, kept while the
+    /// sparsity pattern is the same.
+    pub order: Option<std::sync::Arc<super::kkt::RowOrder>>,
 }
 
 /// The active set of an interior-point answer `(x, s, z)`: a `<=` row is
@@ -35,6 +38,7 @@ pub fn from_interior(p: &StageProblem, x: &[f64], s: &[f64], z: &[f64]) -> Guess
         active,
         x: x.to_vec(),
         z: z.to_vec(),
+        order: None,
     }
 }
 

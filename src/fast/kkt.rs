@@ -50,20 +50,20 @@ pub const EPS: f64 = 1e-9;
 /// Refinement steps at most.
 pub const REFINE: usize = 12;
 
-/// A stage problem in the form the solves of one posture share: `A` row by
-/// row, `P` as its full symmetric entries.
-pub struct Prepared<'a> {
-    pub p: &'a StageProblem,
+/// The row-major order of a problem's `A`: it depends on the sparsity
+/// pattern alone, so it is kept from posture to posture while the pattern
+/// is the same ([`StageProblem::pattern`]).
+#[derive(Debug, PartialEq)]
+pub struct RowOrder {
+    pattern: u64,
     rowptr: Vec<usize>,
     rcol: Vec<usize>,
-    rval: Vec<f64>,
-    /// `(row, col, value)` of `P`, both triangles.
-    pent: Vec<(usize, usize, f64)>,
+    /// For each row-major entry, its place in `A`'s CSC values.
+    from: Vec<usize>,
 }
 
-impl<'a> Prepared<'a> {
-    /// `None` when `p`'s matrices are not well formed.
-    pub fn new(p: &'a StageProblem) -> Option<Prepared<'a>> {
+impl RowOrder {
+    fn new(p: &StageProblem) -> Option<RowOrder> {
         let (m, n) = (p.b.len(), p.q.len());
         let mut count = vec![0usize; m + 1];
         for c in 0..n.min(p.a.n) {
@@ -78,7 +78,7 @@ impl<'a> Prepared<'a> {
         }
         let rowptr = count.clone();
         let nnz = *rowptr.get(m)?;
-        let (mut rcol, mut rval) = (vec![0usize; nnz], vec![0.0; nnz]);
+        let (mut rcol, mut from) = (vec![0usize; nnz], vec![0usize; nnz]);
         let mut next = count;
         for c in 0..n.min(p.a.n) {
             let (s, e) = (*p.a.colptr.get(c)?, *p.a.colptr.get(c + 1)?);
@@ -86,10 +86,59 @@ impl<'a> Prepared<'a> {
                 let r = *p.a.rowval.get(k)?;
                 let at = next.get_mut(r)?;
                 *rcol.get_mut(*at)? = c;
-                *rval.get_mut(*at)? = *p.a.nzval.get(k)?;
+                *from.get_mut(*at)? = k;
                 *at += 1;
             }
         }
+        Some(RowOrder {
+            pattern: p.pattern,
+            rowptr,
+            rcol,
+            from,
+        })
+    }
+
+    /// Whether this order is `p`'s.
+    fn fits(&self, p: &StageProblem) -> bool {
+        p.pattern != 0
+            && self.pattern == p.pattern
+            && self.rowptr.len() == p.b.len() + 1
+            && self.from.len() == p.a.nzval.len()
+    }
+}
+
+/// A stage problem in the form the solves of one posture share: `A` row by
+/// row, `P` as its full symmetric entries.
+pub struct Prepared<'a> {
+    pub p: &'a StageProblem,
+    order: std::sync::Arc<RowOrder>,
+    rval: Vec<f64>,
+    /// `(row, col, value)` of `P`, both triangles.
+    pent: Vec<(usize, usize, f64)>,
+}
+
+impl<'a> Prepared<'a> {
+    /// `None` when `p`'s matrices are not well formed.
+    pub fn new(p: &'a StageProblem) -> Option<Prepared<'a>> {
+        Prepared::with(p, None)
+    }
+
+    /// [`Prepared::new`] with the row order of an earlier posture, where
+    /// it is this problem's.
+    pub fn with(
+        p: &'a StageProblem,
+        order: Option<&std::sync::Arc<RowOrder>>,
+    ) -> Option<Prepared<'a>> {
+        let n = p.q.len();
+        let order = match order.filter(|o| o.fits(p)) {
+            Some(o) => o.clone(),
+            None => std::sync::Arc::new(RowOrder::new(p)?),
+        };
+        let rval = order
+            .from
+            .iter()
+            .map(|&k| p.a.nzval.get(k).copied())
+            .collect::<Option<Vec<f64>>>()?;
         let mut pent = Vec::new();
         for c in 0..n.min(p.p.n) {
             let (s, e) = (*p.p.colptr.get(c)?, *p.p.colptr.get(c + 1)?);
@@ -108,11 +157,15 @@ impl<'a> Prepared<'a> {
         }
         Some(Prepared {
             p,
-            rowptr,
-            rcol,
+            order,
             rval,
             pent,
         })
+    }
+
+    /// The row order, for the next posture.
+    pub fn order(&self) -> std::sync::Arc<RowOrder> {
+        self.order.clone()
     }
 
     /// No Hessian: an LP.
@@ -122,16 +175,16 @@ impl<'a> Prepared<'a> {
 
     /// Row `i`'s entries `(column, value)`.
     pub fn row(&self, i: usize) -> impl Iterator<Item = (usize, f64)> + '_ {
-        let s = self.rowptr.get(i).copied().unwrap_or(0);
-        let e = self.rowptr.get(i + 1).copied().unwrap_or(s);
-        let cols = self.rcol.get(s..e).unwrap_or(&[]);
+        let s = self.order.rowptr.get(i).copied().unwrap_or(0);
+        let e = self.order.rowptr.get(i + 1).copied().unwrap_or(s);
+        let cols = self.order.rcol.get(s..e).unwrap_or(&[]);
         let vals = self.rval.get(s..e).unwrap_or(&[]);
         cols.iter().copied().zip(vals.iter().copied())
     }
 
     fn row_len(&self, i: usize) -> usize {
-        let s = self.rowptr.get(i).copied().unwrap_or(0);
-        self.rowptr.get(i + 1).copied().unwrap_or(s) - s
+        let s = self.order.rowptr.get(i).copied().unwrap_or(0);
+        self.order.rowptr.get(i + 1).copied().unwrap_or(s) - s
     }
 
     /// `A x`.

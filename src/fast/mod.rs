@@ -69,7 +69,7 @@ pub fn solve(p: &StageProblem, guess: &Guess, max_repairs: usize) -> Result<Cert
     if guess.active.len() != p.n_nonneg || guess.x.len() != p.q.len() {
         return Err(Rejected::Shape);
     }
-    let Some(prep) = kkt::Prepared::new(p) else {
+    let Some(prep) = kkt::Prepared::with(p, guess.order.as_ref()) else {
         return Err(Rejected::Shape);
     };
     let mut active = guess.active.clone();
@@ -98,6 +98,7 @@ pub fn solve(p: &StageProblem, guess: &Guess, max_repairs: usize) -> Result<Cert
                     active: active.clone(),
                     x: x.clone(),
                     z: z.clone(),
+                    order: Some(prep.order()),
                 },
                 x,
                 z,
@@ -137,7 +138,7 @@ pub const VERTEX_TRIES: usize = 512;
 /// certified; where that fails the answer is returned as it came. A QP's
 /// answer is returned as it is.
 pub fn vertex(p: &StageProblem, c: Certified, tries: usize) -> Certified {
-    let Some(prep) = kkt::Prepared::new(p) else {
+    let Some(prep) = kkt::Prepared::with(p, c.next.order.as_ref()) else {
         return c;
     };
     if !prep.is_lp() {
@@ -176,6 +177,7 @@ pub fn vertex(p: &StageProblem, c: Certified, tries: usize) -> Certified {
             active: at.next.active,
             x: x.clone(),
             z: z.clone(),
+            order: Some(prep.order()),
         },
         x,
         z,

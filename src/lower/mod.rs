@@ -131,6 +131,16 @@ pub struct StageProblem {
     pub epigraph: Option<usize>,
     /// SI units of the objective per unit of the solver's objective.
     pub obj_scale: f64,
+    /// The identity of `A`'s and `P`'s sparsity pattern: new with every
+    /// fresh lowering, kept by every refill of it (0: none), so that a
+    /// solver may keep what depends on the pattern alone.
+    pub pattern: u64,
+}
+
+/// A new sparsity pattern identity ([`StageProblem::pattern`]).
+fn new_pattern() -> u64 {
+    static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
+    NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
 }
 
 impl StageProblem {
@@ -335,6 +345,7 @@ fn fresh(
         b: built.b,
         epigraph,
         obj_scale,
+        pattern: new_pattern(),
     };
     (problem, built.pattern)
 }
