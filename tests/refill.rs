@@ -29,7 +29,12 @@ impl pelv::resolve::Loader for Repo {
 /// `{:?}` prints every f64 so that it reads back to the same bits (and
 /// `-0.0` as itself), and every name, span and cone: equal text is an
 /// equal problem.
+/// The same problem, number for number and name for name (the pattern's
+/// identity aside: every fresh lowering has a new one).
 fn same(a: &pelv::lower::StageProblem, b: &pelv::lower::StageProblem) -> bool {
+    let (mut a, mut b) = (a.clone(), b.clone());
+    a.pattern = 0;
+    b.pattern = 0;
     format!("{a:?}") == format!("{b:?}")
 }
 
@@ -55,7 +60,12 @@ fn walk(c: &Compiled, study: &Study, postures: &[pelv::study::Posture], what: &s
             let mut d2 = Vec::new();
             let slot = &mut kept[k];
             let before = slot.as_ref().map_or(0, |l| l.refills);
+            let old_pattern = slot.as_ref().map(|l| l.problem.pattern);
             let got = lower_stage_in(&c.model, lay, &nums, s, &study.bounds, &mut d2, slot);
+            assert_ne!(
+                got.pattern, want.pattern,
+                "each fresh lowering has its own pattern"
+            );
             assert!(
                 same(&want, got),
                 "{what}, posture {i}, stage {k}: the refilled problem differs from a fresh one"
@@ -66,8 +76,12 @@ fn walk(c: &Compiled, study: &Study, postures: &[pelv::study::Posture], what: &s
                 "{what}, posture {i}: diagnostics differ"
             );
             let after = slot.as_ref().map_or(0, |l| l.refills);
+            let pattern = slot.as_ref().map(|l| l.problem.pattern);
             if after > before {
                 refills += 1;
+                assert_eq!(pattern, old_pattern, "a refill keeps the pattern");
+            } else {
+                assert_ne!(pattern, old_pattern, "a fresh lowering has a new pattern");
             }
         }
     }
