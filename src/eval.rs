@@ -70,12 +70,8 @@ pub fn eval_val(v: &Val, env: &Env, diags: &mut Vec<Diagnostic>) -> f64 {
 }
 
 pub fn eval_vec(v: &VecVal, env: &Env, diags: &mut Vec<Diagnostic>) -> Vector3<f64> {
-    let c: Vec<f64> = v.c.iter().map(|e| eval(e, env)).collect();
-    let out = Vector3::new(
-        c.first().copied().unwrap_or(f64::NAN),
-        c.get(1).copied().unwrap_or(f64::NAN),
-        c.get(2).copied().unwrap_or(f64::NAN),
-    );
+    let [x, y, z] = &v.c;
+    let out = Vector3::new(eval(x, env), eval(y, env), eval(z, env));
     if !out.iter().all(|x| x.is_finite()) {
         diags.push(
             Diagnostic::error(
