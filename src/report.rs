@@ -462,38 +462,16 @@ pub fn push_csv_num(out: &mut String, x: f64) {
         out.push_str(&fmt_csv_by_parsing(x));
         return;
     }
-    let mut buf = NumBuf::default();
-    if write!(buf, "{a:.14e}").is_err() {
-        out.push_str(&fmt_csv_by_parsing(x));
-        return;
-    }
-    let text = buf.as_bytes();
-    // `d.dddddddddddddde<exp>`: the digits without the point, and the
-    // exponent.
-    let Some(epos) = text.iter().position(|c| *c == b'e') else {
+    let Some((mut digits, exp)) = digits15(a) else {
         out.push_str(&fmt_csv_by_parsing(x));
         return;
     };
-    let (mant, exp) = text.split_at(epos);
-    let Some(exp) = std::str::from_utf8(exp.get(1..).unwrap_or(&[]))
-        .ok()
-        .and_then(|e| e.parse::<i32>().ok())
-    else {
-        out.push_str(&fmt_csv_by_parsing(x));
-        return;
-    };
-    let mut digits = [0u8; 15];
-    let mut nd = 0;
-    for &c in mant.iter().filter(|c| c.is_ascii_digit()) {
-        if let Some(d) = digits.get_mut(nd) {
-            *d = c;
-            nd += 1;
-        }
-    }
+    let mut nd = digits.len();
     while nd > 1 && digits.get(nd - 1) == Some(&b'0') {
         nd -= 1;
     }
-    let digits = digits.get(..nd).unwrap_or(&[]);
+    digits.truncate(nd);
+    let digits = digits.as_slice();
     if x < 0.0 {
         out.push('-');
     }
@@ -532,6 +510,63 @@ pub fn push_csv_num(out: &mut String, x: f64) {
         }
         push(out, digits);
     }
+}
+
+/// The 15 significant digits of `a > 0` rounded half to even, as
+/// `{:.14e}` gives them, and the decimal exponent of the first. Between
+/// 1e-8 and 1e15 they are found exactly with integers: `a = m·2^k`, so
+/// `a·10^(14-e) = m·10^(14-e) / 2^-k`, a quotient whose remainder decides
+/// the rounding (`10^22` is the largest power of ten that fits with `m`
+/// in 128 bits). Elsewhere they are read from `{:.14e}`.
+fn digits15(a: f64) -> Option<(Vec<u8>, i32)> {
+    use std::fmt::Write;
+    const LOW: u64 = 100_000_000_000_000; // 10^14
+    if (1e-8..1e15).contains(&a) {
+        let bits = a.to_bits();
+        let m = u128::from((bits & ((1u64 << 52) - 1)) | (1u64 << 52));
+        let shift = 1075 - i32::try_from((bits >> 52) & 0x7ff).ok()?;
+        // a < 1e15 < 2^50, so shift >= 3; a >= 1e-8, so shift <= 80.
+        let mut e = a.log10().floor() as i32;
+        for _ in 0..3 {
+            let k = u32::try_from(14 - e).ok().filter(|k| *k <= 22)?;
+            let prod = m.checked_mul(10u128.pow(k))?;
+            let sh = u32::try_from(shift)
+                .ok()
+                .filter(|s| (1..=126).contains(s))?;
+            let (floor, r) = (prod >> sh, prod & ((1u128 << sh) - 1));
+            // The exponent is right when the truncated quotient has 15
+            // digits (log10 can be one off next to a power of ten).
+            if floor < u128::from(LOW) {
+                e -= 1;
+                continue;
+            }
+            if floor >= u128::from(10 * LOW) {
+                e += 1;
+                continue;
+            }
+            let half = 1u128 << (sh - 1);
+            let up = r > half || (r == half && floor % 2 == 1);
+            let q = u64::try_from(floor).ok()? + u64::from(up);
+            if q == 10 * LOW {
+                // 9.99...95 rounds up to the next power of ten.
+                return Some((b"100000000000000".to_vec(), e + 1));
+            }
+            return Some((q.to_string().into_bytes(), e));
+        }
+        return None;
+    }
+    let mut buf = NumBuf::default();
+    write!(buf, "{a:.14e}").ok()?;
+    let text = buf.as_bytes();
+    // `d.dddddddddddddde<exp>`.
+    let epos = text.iter().position(|c| *c == b'e')?;
+    let (mant, exp) = text.split_at(epos);
+    let exp = std::str::from_utf8(exp.get(1..)?)
+        .ok()?
+        .parse::<i32>()
+        .ok()?;
+    let digits: Vec<u8> = mant.iter().copied().filter(u8::is_ascii_digit).collect();
+    (digits.len() == 15).then_some((digits, exp))
 }
 
 /// A stack buffer for one number's text.
@@ -1120,6 +1155,24 @@ mod tests {
             1e14,
             12345678901234567.0,
         ];
+        // Next to powers of ten and to rounding ties, with their
+        // neighbouring doubles.
+        for j in -10..17 {
+            for d in [
+                1.0,
+                9.999999999999995,
+                9.99999999999999,
+                5.0,
+                1.000000000000005,
+                2.5,
+            ] {
+                let x: f64 = d * 10f64.powi(j);
+                for b in [x.to_bits() - 1, x.to_bits(), x.to_bits() + 1] {
+                    cases.push(f64::from_bits(b));
+                    cases.push(-f64::from_bits(b));
+                }
+            }
+        }
         let mut seed = 0x9e37_79b9_7f4a_7c15u64;
         for _ in 0..200_000 {
             // Any bit pattern, and values of the magnitudes a report holds.
