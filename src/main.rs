@@ -954,6 +954,10 @@ fn run_cmd(
     };
     let w = write_out(output, &text);
     let p = plot_cmd(ctx, c, study, &all, &rows, plot);
+    // The process ends after `pelv run`: freeing a long study's solutions
+    // one vector at a time is left to the exit (it was 2 % of a
+    // 1,001-posture run).
+    std::mem::forget(rows);
     code.max(w).max(p)
 }
 
