@@ -655,6 +655,12 @@ impl Resolver {
             }
             let r = match r {
                 RExpr::Num(x) => RExpr::Num(x * factor),
+                // A negative literal, as common in coordinates: one number
+                // (`-x * f` is `-(x * f)` to the bit).
+                RExpr::Neg(n) if matches!(*n, RExpr::Num(_)) => match *n {
+                    RExpr::Num(x) => RExpr::Num(-x * factor),
+                    other => RExpr::Neg(Box::new(other)),
+                },
                 other if factor != 1.0 => {
                     RExpr::Bin(BinOp::Mul, Box::new(other), Box::new(RExpr::Num(factor)))
                 }
