@@ -344,6 +344,12 @@ struct Blocks {
     h: Chol,
 }
 
+/// `x / √EPS`: `L⁻¹ x` and `L⁻ᵀ x` where `C = EPS I`.
+fn over_sqrt_eps(x: &mut [f64]) -> Option<()> {
+    x.iter_mut().for_each(|e| *e /= EPS.sqrt());
+    Some(())
+}
+
 /// Pivots of the blocks below this fraction of their largest diagonal
 /// entry send the system to the LU of the whole KKT matrix.
 const BLOCK_TOL: f64 = 1e-13;
@@ -381,7 +387,7 @@ impl Blocks {
             wa.copy_from_slice(col.as_slice());
             match &c {
                 Some(c) => c.forward(wa)?,
-                None => wa.iter_mut().for_each(|e| *e /= EPS.sqrt()),
+                None => over_sqrt_eps(wa)?,
             }
         }
         let mut h = vec![0.0; nd * nd];
@@ -406,10 +412,7 @@ impl Blocks {
     fn forward(&self, x: &mut [f64]) -> Option<()> {
         match &self.c {
             Some(c) => c.forward(x),
-            None => {
-                x.iter_mut().for_each(|e| *e /= EPS.sqrt());
-                Some(())
-            }
+            None => over_sqrt_eps(x),
         }
     }
 
@@ -417,10 +420,7 @@ impl Blocks {
     fn backward(&self, x: &mut [f64]) -> Option<()> {
         match &self.c {
             Some(c) => c.backward(x),
-            None => {
-                x.iter_mut().for_each(|e| *e /= EPS.sqrt());
-                Some(())
-            }
+            None => over_sqrt_eps(x),
         }
     }
 

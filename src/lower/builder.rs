@@ -248,13 +248,18 @@ impl Builder {
             r.row(k, info, entries, rhs);
             return;
         }
-        let value_at = self.next_value_at.take();
-        self.zero.push(Pending {
+        let row = self.pending(info, entries, rhs);
+        self.zero.push(row);
+    }
+
+    /// A fresh lowering's row, with where its name shows its value.
+    fn pending(&mut self, info: RowInfo, entries: &[(usize, f64)], rhs: f64) -> Pending {
+        Pending {
             info,
             entries: entries.to_vec(),
             rhs,
-            value_at,
-        });
+            value_at: self.next_value_at.take(),
+        }
     }
 
     /// An inequality row `entries · x <= rhs`.
@@ -269,13 +274,8 @@ impl Builder {
             r.row(r.p.n_zero + k, info, entries, rhs);
             return;
         }
-        let value_at = self.next_value_at.take();
-        self.nonneg.push(Pending {
-            info,
-            entries: entries.to_vec(),
-            rhs,
-            value_at,
-        });
+        let row = self.pending(info, entries, rhs);
+        self.nonneg.push(row);
     }
 
     /// A cone block: row `i` has slack `rhs_i - entries_i · x`.
