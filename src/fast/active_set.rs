@@ -172,12 +172,17 @@ fn blocking(f: &Factor, active: &[bool], k: usize, ax: &[f64], z: &[f64]) -> Opt
             continue;
         }
         let t = z.get(i2).copied().unwrap_or(0.0).max(0.0) / -d;
-        let better = best.is_none_or(|(_, bt, bd)| t < bt - 1e-14 || (t <= bt + 1e-14 && -d > bd));
-        if better {
+        if first_met(best, t, -d) {
             best = Some((k2, t, -d));
         }
     }
     best.filter(|(_, t, _)| *t < full).map(|(k2, _, _)| k2)
+}
+
+/// Whether a row met at step `t` at `rate` comes before `best` in a ratio
+/// test: a shorter step, or on a tie (within 1e-14) the faster rate.
+fn first_met(best: Option<(usize, f64, f64)>, t: f64, rate: f64) -> bool {
+    best.is_none_or(|(_, bt, br)| t < bt - 1e-14 || (t <= bt + 1e-14 && rate > br))
 }
 
 /// The ratio test for the held row `n_zero + k` leaving: the row not held
@@ -208,9 +213,7 @@ fn primal_blocking(f: &Factor, active: &[bool], k: usize, ax: &[f64], z: &[f64])
         let slack =
             (p.b.get(i2).copied().unwrap_or(0.0) - ax.get(i2).copied().unwrap_or(0.0)).max(0.0);
         let t = slack / rate;
-        let better =
-            best.is_none_or(|(_, bt, br)| t < bt - 1e-14 || (t <= bt + 1e-14 && rate > br));
-        if better {
+        if first_met(best, t, rate) {
             best = Some((k2, t, rate));
         }
     }
