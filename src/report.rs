@@ -458,11 +458,16 @@ fn fmt_csv_by_parsing(x: f64) -> String {
 pub fn push_csv_num(out: &mut String, x: f64) {
     use std::fmt::Write;
     let a = x.abs();
-    if x == 0.0 || !x.is_finite() || !(1e-300..=1e300).contains(&a) {
+    if x == 0.0 {
+        // Both zeros round to 0 and print as "0".
+        out.push('0');
+        return;
+    }
+    if !x.is_finite() || !(1e-300..=1e300).contains(&a) {
         out.push_str(&fmt_csv_by_parsing(x));
         return;
     }
-    let Some((mut digits, exp)) = digits15(a) else {
+    let Some((digits, exp)) = digits15(a) else {
         out.push_str(&fmt_csv_by_parsing(x));
         return;
     };
@@ -470,8 +475,7 @@ pub fn push_csv_num(out: &mut String, x: f64) {
     while nd > 1 && digits.get(nd - 1) == Some(&b'0') {
         nd -= 1;
     }
-    digits.truncate(nd);
-    let digits = digits.as_slice();
+    let digits = digits.get(..nd).unwrap_or(&[]);
     if x < 0.0 {
         out.push('-');
     }
@@ -518,7 +522,7 @@ pub fn push_csv_num(out: &mut String, x: f64) {
 /// `a·10^(14-e) = m·10^(14-e) / 2^-k`, a quotient whose remainder decides
 /// the rounding (`10^22` is the largest power of ten that fits with `m`
 /// in 128 bits). Elsewhere they are read from `{:.14e}`.
-fn digits15(a: f64) -> Option<(Vec<u8>, i32)> {
+fn digits15(a: f64) -> Option<([u8; 15], i32)> {
     use std::fmt::Write;
     const LOW: u64 = 100_000_000_000_000; // 10^14
     if (1e-8..1e15).contains(&a) {
@@ -549,9 +553,16 @@ fn digits15(a: f64) -> Option<(Vec<u8>, i32)> {
             let q = u64::try_from(floor).ok()? + u64::from(up);
             if q == 10 * LOW {
                 // 9.99...95 rounds up to the next power of ten.
-                return Some((b"100000000000000".to_vec(), e + 1));
+                return Some((*b"100000000000000", e + 1));
             }
-            return Some((q.to_string().into_bytes(), e));
+            // q has 15 digits (10^14 <= q < 10^15).
+            let mut d = [b'0'; 15];
+            let mut v = q;
+            for c in d.iter_mut().rev() {
+                *c = b'0' + (v % 10) as u8;
+                v /= 10;
+            }
+            return Some((d, e));
         }
         return None;
     }
@@ -565,8 +576,13 @@ fn digits15(a: f64) -> Option<(Vec<u8>, i32)> {
         .ok()?
         .parse::<i32>()
         .ok()?;
-    let digits: Vec<u8> = mant.iter().copied().filter(u8::is_ascii_digit).collect();
-    (digits.len() == 15).then_some((digits, exp))
+    let mut d = [b'0'; 15];
+    let mut nd = 0;
+    for &c in mant.iter().filter(|c| c.is_ascii_digit()) {
+        *d.get_mut(nd)? = c;
+        nd += 1;
+    }
+    (nd == 15).then_some((d, exp))
 }
 
 /// A stack buffer for one number's text.
