@@ -9,6 +9,10 @@ use pelv::{render, report};
 use std::io::{IsTerminal, Write};
 use std::process::ExitCode;
 
+// A sweep's many small per-posture vectors (Cargo.toml says why).
+#[global_allocator]
+static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 mod fsload;
 mod lsp;
 mod mergecmd;
