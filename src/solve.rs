@@ -659,18 +659,8 @@ pub fn solve_posture(
             // polished here (its active set certified at this posture) where
             // that works, so the guess carried along is an exact one.
             let next = (solvers.fast && p.is_polyhedral()).then(|| {
-                let g = crate::fast::active_set::from_interior(p, &sol.x, &sol.s, &sol.z);
-                match crate::fast::solve(p, &g, crate::fast::MAX_REPAIRS) {
-                    Ok(c) => {
-                        crate::fast::vertex(
-                            p,
-                            c,
-                            solvers.vertex_tries.unwrap_or(crate::fast::VERTEX_TRIES),
-                        )
-                        .next
-                    }
-                    Err(_) => g,
-                }
+                let tries = solvers.vertex_tries.unwrap_or(crate::fast::VERTEX_TRIES);
+                crate::fast::from_interior(p, &sol.x, &sol.s, &sol.z, tries)
             });
             let out = (status, sol.x.clone(), sol.z.clone(), sol.iterations, path);
             if solvers.guesses.len() < model.stages.len() {

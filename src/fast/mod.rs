@@ -130,7 +130,10 @@ pub const VERTEX_TRIES: usize = 512;
 /// rows, [`kkt::Factor::face_directions`], on which the objective is
 /// constant since the answer is dual feasible) until a row not held
 /// becomes tight (the ratio test); that row is held, and so on, at most
-/// `tries` times, until no direction is left: a vertex. A nondegenerate
+/// `tries` times, until no direction is left: a vertex. The directions
+/// are found once and updated as rows are held ([`Face`]): on the hip
+/// sweep this took a chunk's first LP from 10 ms to 3 ms, against one
+/// echelon form of the held rows per step before. A nondegenerate
 /// vertex's system is square (one LU of the held rows, [`kkt`]); the
 /// pelvis's are degenerate (25-27 roots on 30 kept rows) and go through the
 /// regularised KKT matrix, which stays consistent when the next posture
@@ -147,25 +150,10 @@ pub fn vertex(p: &StageProblem, c: Certified, tries: usize) -> Certified {
     // Each step keeps the held rows and meets one more exactly, and the
     // multipliers stay valid (the new row's is 0): the answer stays
     // optimal, so only the vertex reached is solved and certified.
-    let mut at = c.clone();
-    let mut held = 0;
-    for _ in 0..tries {
-        let Some(f) = kkt::reduce(&prep, &at.next.active, false) else {
-            break;
-        };
-        let Some((k, x0)) = face_step(p, &prep, &f, &at) else {
-            break;
-        };
-        if let Some(on) = at.next.active.get_mut(k) {
-            *on = true;
-        }
-        at.x = x0;
-        held += 1;
-    }
-    if held == 0 {
+    let Some((active, x)) = walk(&prep, &c.next.active, &c.x, tries) else {
         return c;
-    }
-    let Some((x, z)) = kkt::factor(&prep, &at.next.active).and_then(|f| f.solve(&at.x)) else {
+    };
+    let Some((x, z)) = kkt::factor(&prep, &active).and_then(|f| f.solve(&x)) else {
         return c;
     };
     let cert = certify::check(p, &x, &z);
@@ -174,7 +162,7 @@ pub fn vertex(p: &StageProblem, c: Certified, tries: usize) -> Certified {
     }
     Certified {
         next: Guess {
-            active: at.next.active,
+            active,
             x: x.clone(),
             z: z.clone(),
             order: Some(prep.order()),
@@ -186,41 +174,147 @@ pub fn vertex(p: &StageProblem, c: Certified, tries: usize) -> Certified {
     }
 }
 
-/// One step along the optimal face from `c`: the first face direction
-/// (either sign) that meets a row not held, that row (`k` among the `<=`
-/// rows) and the point where it is met.
-fn face_step(
-    p: &StageProblem,
+/// From `x`, holding the rows of `active`, along the face they leave to a
+/// vertex (at most `tries` rows met): the rows then held and the point
+/// reached; `None` when no row was met.
+fn walk(
     prep: &kkt::Prepared,
-    f: &kkt::Factor,
-    c: &Certified,
-) -> Option<(usize, Vec<f64>)> {
-    let ax = prep.a_times(&c.x);
-    for dx in f.face_directions() {
-        let adx = prep.a_times(&dx);
-        let amax = adx.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-        if amax == 0.0 {
-            continue;
+    active: &[bool],
+    x: &[f64],
+    tries: usize,
+) -> Option<(Vec<bool>, Vec<f64>)> {
+    let mut face = kkt::reduce(prep, active, false).map(|f| Face::new(prep, &f))?;
+    let mut active = active.to_vec();
+    let mut x = x.to_vec();
+    let mut held = 0;
+    for _ in 0..tries {
+        let Some(k) = face.step(prep.p, prep, &active, &mut x) else {
+            break;
+        };
+        if let Some(on) = active.get_mut(k) {
+            *on = true;
         }
-        let mut step: Option<(usize, f64, f64)> = None;
-        for sign in [1.0, -1.0] {
-            for (k, on) in c.next.active.iter().enumerate() {
-                let i = p.n_zero + k;
-                let rate = sign * adx.get(i).copied().unwrap_or(0.0);
-                if *on || rate <= 1e-9 * amax {
-                    continue;
-                }
-                let slack = p.b.get(i).copied().unwrap_or(0.0) - ax.get(i).copied().unwrap_or(0.0);
-                let t = slack.max(0.0) / rate;
-                if step.is_none_or(|(_, _, best)| t < best) {
-                    step = Some((k, sign, t));
-                }
-            }
-        }
-        if let Some((k, sign, t)) = step {
-            let x0 = c.x.iter().zip(&dx).map(|(x, d)| x + sign * t * d).collect();
-            return Some((k, x0));
+        held += 1;
+    }
+    (held > 0).then_some((active, x))
+}
+
+/// The next posture's guess from an interior-point answer `(x, s, z)` of
+/// `p` (Clarabel's, at a chunk's first posture): its active set
+/// ([`active_set::from_interior`]) certified at this posture where that
+/// works, an LP's at a vertex ([`vertex`]).
+///
+/// An LP's answer is first walked to a vertex from where it is, holding
+/// the rows it guesses active, and solved and repaired there: a vertex's
+/// system is the small one (blocks of the order of the held rows), while
+/// the face Clarabel's answer lies in takes the LU of the whole KKT matrix
+/// (order 113 on the pelvis, 3 repairs on most hip chunks: 6 ms, against
+/// Clarabel's own 1.2 ms). The walk's point is only a start; the
+/// certificate decides, and where the vertex fails the face is solved as
+/// before.
+pub fn from_interior(p: &StageProblem, x: &[f64], s: &[f64], z: &[f64], tries: usize) -> Guess {
+    let g = active_set::from_interior(p, x, s, z);
+    let at_vertex = kkt::Prepared::new(p)
+        .filter(kkt::Prepared::is_lp)
+        .and_then(|prep| {
+            let (active, x) = walk(&prep, &g.active, &g.x, tries)?;
+            let start = Guess {
+                active,
+                x,
+                z: Vec::new(),
+                order: Some(prep.order()),
+            };
+            solve(p, &start, MAX_REPAIRS).ok()
+        });
+    let certified = at_vertex.or_else(|| solve(p, &g, MAX_REPAIRS).ok());
+    match certified {
+        Some(c) => vertex(p, c, tries).next,
+        None => g,
+    }
+}
+
+/// The optimal face [`vertex`] walks on: a basis of the directions that
+/// keep the held rows (their null space, from one echelon form of the
+/// rows at the start) and what each does to every row, `A d`. When a step
+/// meets a new row, the direction taken leaves the basis and is
+/// subtracted from the others so that they keep the new row too (one
+/// update of the basis, not a new echelon form per row held).
+struct Face {
+    dirs: Vec<(Vec<f64>, Vec<f64>)>,
+    /// Below this, a direction's `A d` is rounding: it moves no row.
+    tiny: f64,
+}
+
+impl Face {
+    fn new(prep: &kkt::Prepared, f: &kkt::Factor) -> Face {
+        let dirs: Vec<(Vec<f64>, Vec<f64>)> = f
+            .face_directions()
+            .map(|d| {
+                let ad = prep.a_times(&d);
+                (d, ad)
+            })
+            .collect();
+        let big = dirs
+            .iter()
+            .flat_map(|(_, ad)| ad.iter())
+            .fold(0.0f64, |a, v| a.max(v.abs()));
+        Face {
+            dirs,
+            tiny: 1e-12 * big,
         }
     }
-    None
+
+    /// One step along the face from `x`: the first direction (either
+    /// sign) that meets a row not held, moved along until it does; `x`
+    /// moves there and the row (`k` among the `<=` rows) is returned.
+    fn step(
+        &mut self,
+        p: &StageProblem,
+        prep: &kkt::Prepared,
+        active: &[bool],
+        x: &mut [f64],
+    ) -> Option<usize> {
+        let ax = prep.a_times(x);
+        let (j, k, sign, t) = self.dirs.iter().enumerate().find_map(|(j, (_, adx))| {
+            let amax = adx.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+            if amax <= self.tiny {
+                return None;
+            }
+            let mut step: Option<(usize, f64, f64)> = None;
+            for sign in [1.0, -1.0] {
+                for (k, on) in active.iter().enumerate() {
+                    let i = p.n_zero + k;
+                    let rate = sign * adx.get(i).copied().unwrap_or(0.0);
+                    if *on || rate <= 1e-9 * amax {
+                        continue;
+                    }
+                    let slack =
+                        p.b.get(i).copied().unwrap_or(0.0) - ax.get(i).copied().unwrap_or(0.0);
+                    let t = slack.max(0.0) / rate;
+                    if step.is_none_or(|(_, _, best)| t < best) {
+                        step = Some((k, sign, t));
+                    }
+                }
+            }
+            step.map(|(k, sign, t)| (j, k, sign, t))
+        })?;
+        let (dx, adx) = self.dirs.remove(j);
+        for (e, d) in x.iter_mut().zip(&dx) {
+            *e += sign * t * d;
+        }
+        // The other directions keep row k from now on.
+        let i = p.n_zero + k;
+        let pivot = adx.get(i).copied().unwrap_or(0.0);
+        for (d, ad) in &mut self.dirs {
+            let r = ad.get(i).copied().unwrap_or(0.0) / pivot;
+            if r != 0.0 && r.is_finite() {
+                d.iter_mut().zip(&dx).for_each(|(e, v)| *e -= r * v);
+                ad.iter_mut().zip(&adx).for_each(|(e, v)| *e -= r * v);
+            }
+            if let Some(e) = ad.get_mut(i) {
+                *e = 0.0;
+            }
+        }
+        Some(k)
+    }
 }
