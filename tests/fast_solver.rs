@@ -379,6 +379,35 @@ fn clarabel_answer(prob: &StageProblem) -> (Vec<f64>, Vec<f64>, Vec<f64>, f64) {
     (sol.x.clone(), sol.s.clone(), sol.z.clone(), sol.obj_val)
 }
 
+/// A chunk's first posture: Clarabel's answer of the degenerate min-max
+/// LP sits inside its optimal face (x2 strictly between 0 and 0.5, the
+/// face's two vertices); [`fast::from_interior`] walks it to one of them
+/// and certifies it there, so the next posture starts from a vertex and
+/// needs no repair. Without the walk (no row may be met) the guess stays
+/// inside the face.
+#[test]
+fn a_clarabel_answer_is_walked_to_a_vertex_of_its_face() {
+    let p = problem(
+        &[0.0; 4],
+        &[0.0, 0.0, 0.0, 1.0],
+        &[(&[1.0, 1.0, 0.0, 0.0], 1.0)],
+        &MIN_MAX_ROWS,
+    );
+    let (x, s, z, _) = clarabel_answer(&p);
+    assert!(x[2] > 1e-3 && x[2] < 0.5 - 1e-3, "inside the face: {x:?}");
+    let g = fast::from_interior(&p, &x, &s, &z, fast::VERTEX_TRIES);
+    assert!(
+        g.x[2].abs() <= 1e-12 || (g.x[2] - 0.5).abs() <= 1e-12,
+        "at a vertex: {:?}",
+        g.x
+    );
+    let c = fast::solve(&p, &g, 0).unwrap();
+    assert_eq!(c.repairs, 0);
+    assert!((c.certificate.objective - 0.5).abs() <= 1e-12);
+    let inside = fast::from_interior(&p, &x, &s, &z, 0);
+    assert!(inside.x[2] > 1e-3 && inside.x[2] < 0.5 - 1e-3, "{:?}", inside.x);
+}
+
 /// BENCHMARKS.md's two pelvis sweeps (hip flexion 0-60 deg step 0.5, 121
 /// postures; axial torque -40..40 N*m step 1, 81) as one chain, each
 /// stage's guess the previous posture's certified active set (or
