@@ -367,6 +367,35 @@ fn write_out(path: Option<&str>, text: &str) -> u8 {
     write_bytes(path, text.as_bytes())
 }
 
+/// [`write_out`] for text in parts, written one after another through a
+/// buffer (not joined first).
+fn write_lines(path: Option<&str>, lines: &[String]) -> u8 {
+    fn all(w: impl Write, lines: &[String]) -> std::io::Result<()> {
+        let mut w = std::io::BufWriter::with_capacity(1 << 16, w);
+        for l in lines {
+            w.write_all(l.as_bytes())?;
+        }
+        w.flush()
+    }
+    let (r, what) = match path {
+        Some(p) => (
+            std::fs::File::create(p).and_then(|f| all(f, lines)),
+            format!("`{p}`"),
+        ),
+        None => (all(std::io::stdout().lock(), lines), "stdout".to_string()),
+    };
+    match r {
+        Ok(()) => OK,
+        Err(e) => {
+            eprintln!(
+                "error: cannot write {}{what}: {e}",
+                if path.is_some() { "" } else { "to " }
+            );
+            USAGE
+        }
+    }
+}
+
 /// [`write_out`] for bytes (Parquet).
 fn write_bytes(path: Option<&str>, text: &[u8]) -> u8 {
     match path {
@@ -908,7 +937,14 @@ fn run_cmd(
             }
         }
         Format::Csv => {
-            mark.unwrap_or_default() + &report::study_csv_keyed(model, &shown, &rows, key)
+            let mut lines = report::study_csv_lines(model, &shown, &rows, key);
+            if let Some(m) = mark {
+                lines.insert(0, m);
+            }
+            let w = write_lines(output, &lines);
+            let p = plot_cmd(ctx, c, study, &all, &rows, plot);
+            std::mem::forget(rows);
+            return code.max(w).max(p);
         }
         Format::Table => report::study_table_keyed(model, &shown, &rows, key),
         Format::Sto => {

@@ -777,6 +777,18 @@ pub fn study_csv_keyed(
     rows: &[Result<Solution, String>],
     key: RowKey<'_>,
 ) -> String {
+    study_csv_lines(model, params, rows, key).concat()
+}
+
+/// The lines of [`study_csv_keyed`], each with its newline: the header,
+/// then one per posture. A caller writing them to a file need not join
+/// them first (a 1,001-posture pelvis study is 2.4 MB of text).
+pub fn study_csv_lines(
+    model: &Model,
+    params: &[ParamId],
+    rows: &[Result<Solution, String>],
+    key: RowKey<'_>,
+) -> Vec<String> {
     use rayon::prelude::*;
     let mut head = study_header(model, params);
     if let Some((name, _)) = key {
@@ -809,19 +821,13 @@ pub fn study_csv_keyed(
         s.push('\n');
         s
     };
-    let lines: Vec<String> = rows
-        .par_iter()
-        .enumerate()
-        .map(|(i, r)| line(i, r))
-        .collect();
     let fields: Vec<String> = head.iter().map(|h| csv_field(h)).collect();
-    let mut s = fields.join(",");
-    s.push('\n');
-    s.reserve(lines.iter().map(String::len).sum());
-    for l in &lines {
-        s.push_str(l);
-    }
-    s
+    let mut first = fields.join(",");
+    first.push('\n');
+    let mut lines = Vec::with_capacity(rows.len() + 1);
+    lines.push(first);
+    lines.par_extend(rows.par_iter().enumerate().map(|(i, r)| line(i, r)));
+    lines
 }
 
 /// A study as an aligned text table (`pelv run --format table`): the
