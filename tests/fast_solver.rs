@@ -405,7 +405,11 @@ fn a_clarabel_answer_is_walked_to_a_vertex_of_its_face() {
     assert_eq!(c.repairs, 0);
     assert!((c.certificate.objective - 0.5).abs() <= 1e-12);
     let inside = fast::from_interior(&p, &x, &s, &z, 0);
-    assert!(inside.x[2] > 1e-3 && inside.x[2] < 0.5 - 1e-3, "{:?}", inside.x);
+    assert!(
+        inside.x[2] > 1e-3 && inside.x[2] < 0.5 - 1e-3,
+        "{:?}",
+        inside.x
+    );
 }
 
 /// BENCHMARKS.md's two pelvis sweeps (hip flexion 0-60 deg step 0.5, 121
