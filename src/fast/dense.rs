@@ -160,30 +160,59 @@ impl Chol {
             a.max(m.get(i * n + i).map_or(0.0, |v| v.abs()))
         });
         let tiny = rel_tol * dmax;
-        for i in 0..n {
-            let (done, rest) = m.split_at_mut(i * n);
-            let row = rest.get_mut(..n)?;
-            for j in 0..=i {
-                let li = row.get(..j)?;
-                let lj = if j == i {
-                    li
-                } else {
-                    done.get(j * n..j * n + j).unwrap_or(&[])
-                };
-                let s: f64 = li.iter().zip(lj).map(|(a, b)| a * b).sum();
-                let v = *row.get(j)? - s;
-                if j == i {
-                    if v <= tiny || !v.is_finite() {
-                        return None;
-                    }
-                    *row.get_mut(i)? = v.sqrt();
-                } else {
-                    let d = *done.get(j * n + j)?;
-                    *row.get_mut(j)? = v / d;
+        // Right-looking: column k is finished, then subtracted from the
+        // rows below it, each row's update one contiguous slice (a copy of
+        // the column makes it so), with no chain of dependent sums.
+        let mut col = vec![0.0; n];
+        for k in 0..n {
+            let v = *m.get(k * n + k)?;
+            if v <= tiny || !v.is_finite() {
+                return None;
+            }
+            let d = v.sqrt();
+            *m.get_mut(k * n + k)? = d;
+            for i in k + 1..n {
+                let e = m.get_mut(i * n + k)?;
+                *e /= d;
+                *col.get_mut(i)? = *e;
+            }
+            for i in k + 1..n {
+                let lik = *col.get(i)?;
+                if lik == 0.0 {
+                    continue;
+                }
+                let row = m.get_mut(i * n + k + 1..=i * n + i)?;
+                for (e, c) in row.iter_mut().zip(col.get(k + 1..=i)?) {
+                    *e -= lik * c;
                 }
             }
         }
         Some(Chol { n, l: m })
+    }
+
+    /// `B` (row-major, `n` rows of `k`) becomes `L⁻¹ B`: the rows in
+    /// order, each a contiguous update by the rows before it, so `k`
+    /// right sides cost about one pass over `L` of `k`-long updates.
+    pub fn forward_rows(&self, b: &mut [f64], k: usize) -> Option<()> {
+        let n = self.n;
+        if b.len() != n * k {
+            return None;
+        }
+        for i in 0..n {
+            let r = self.row(i);
+            let (done, rest) = b.split_at_mut(i * k);
+            let bi = rest.get_mut(..k)?;
+            for (j, &l) in r.get(..i)?.iter().enumerate() {
+                if l != 0.0 {
+                    for (e, x) in bi.iter_mut().zip(done.get(j * k..(j + 1) * k)?) {
+                        *e -= l * x;
+                    }
+                }
+            }
+            let inv = 1.0 / *r.get(i)?;
+            bi.iter_mut().for_each(|e| *e *= inv);
+        }
+        Some(())
     }
 
     fn row(&self, i: usize) -> &[f64] {

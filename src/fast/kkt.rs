@@ -286,7 +286,7 @@ pub struct Factor<'a, 'p> {
     inv_d: Vec<f64>,
     /// The condensed roots' columns of the kept rows.
     dcol: DiagCols,
-    /// The nonzeros `(row, column, value)` of `pr_d`.
+    /// The nonzeros `(row, column, value)` of the reduced Hessian.
     p_nz: Vec<(usize, usize, f64)>,
     /// The reduced problem's kept rows (its Hessian is `p_nz`; the linear
     /// term and right side depend on the data).
@@ -339,7 +339,7 @@ struct Blocks {
     nk: usize,
     /// `L`; `None` where nothing is condensed (an LP): `C = EPS I`.
     c: Option<Chol>,
-    /// `W` by columns: `nd` columns of `nk`.
+    /// `W` by rows: `nk` rows of `nd`.
     w: Vec<f64>,
     h: Chol,
 }
@@ -358,7 +358,7 @@ impl Blocks {
     fn new(
         dense: &[usize],
         inv_d: &[f64],
-        pr_d: &DMatrix<f64>,
+        p_dd: &[(usize, usize, f64)],
         ar: &DMatrix<f64>,
         dcol: &DiagCols,
         nk: usize,
@@ -381,28 +381,38 @@ impl Blocks {
             }
             Some(Chol::new(nk, c, BLOCK_TOL)?)
         };
-        let mut w = vec![0.0; nd * nk];
-        for (&u, wa) in dense.iter().zip(w.chunks_exact_mut(nk.max(1))) {
-            let col = ar.column(u);
-            wa.copy_from_slice(col.as_slice());
-            match &c {
-                Some(c) => c.forward(wa)?,
-                None => over_sqrt_eps(wa)?,
+        // W = L⁻¹ B, row-major (nk rows of nd): every right side at once.
+        let mut w = Vec::with_capacity(nk * nd);
+        for t in 0..nk {
+            w.extend(
+                dense
+                    .iter()
+                    .map(|&u| ar.get((t, u)).copied().unwrap_or(0.0)),
+            );
+        }
+        match &c {
+            Some(c) => c.forward_rows(&mut w, nd)?,
+            None => over_sqrt_eps(&mut w)?,
+        }
+        // H = P_dd + WᵀW + DELTA, its lower triangle as a sum of the
+        // rows' outer products (contiguous updates, no chain of sums).
+        let mut h = vec![0.0; nd * nd];
+        for wt in w.chunks_exact(nd.max(1)) {
+            for (a, &wa) in wt.iter().enumerate() {
+                if wa == 0.0 {
+                    continue;
+                }
+                let row = h.get_mut(a * nd..=a * nd + a)?;
+                for (e, wb) in row.iter_mut().zip(wt) {
+                    *e += wa * wb;
+                }
             }
         }
-        let mut h = vec![0.0; nd * nd];
-        for (a, &u) in dense.iter().enumerate() {
-            let wa = w.get(a * nk..(a + 1) * nk)?;
-            for (b, &v) in dense.iter().enumerate().take(a + 1) {
-                let wb = w.get(b * nk..(b + 1) * nk)?;
-                let mut e = pr_d.get((u, v)).copied().unwrap_or(0.0)
-                    + wa.iter().zip(wb).map(|(x, y)| x * y).sum::<f64>();
-                if a == b {
-                    e += DELTA;
-                }
-                *h.get_mut(a * nd + b)? = e;
-                *h.get_mut(b * nd + a)? = e;
-            }
+        for &(a, b, v) in p_dd.iter().filter(|e| e.1 <= e.0) {
+            *h.get_mut(a * nd + b)? += v;
+        }
+        for a in 0..nd {
+            *h.get_mut(a * nd + a)? += DELTA;
         }
         let h = Chol::new(nd, h, BLOCK_TOL)?;
         Some(Blocks { nd, nk, c, w, h })
@@ -431,16 +441,16 @@ impl Blocks {
         let mut t = r2.get(..nk)?.to_vec();
         self.forward(&mut t)?;
         let mut a: Vec<f64> = r1.get(..nd)?.to_vec();
-        for (e, wa) in a.iter_mut().zip(self.w.chunks_exact(nk.max(1))) {
-            *e += wa.iter().zip(&t).map(|(x, y)| x * y).sum::<f64>();
+        for (wt, &tt) in self.w.chunks_exact(nd.max(1)).zip(&t) {
+            for (e, x) in a.iter_mut().zip(wt) {
+                *e += x * tt;
+            }
         }
         self.h.solve(&mut a)?;
         // b = L⁻ᵀ (W a - t).
         let mut b: Vec<f64> = t.iter().map(|v| -v).collect();
-        for (wa, &aa) in self.w.chunks_exact(nk.max(1)).zip(&a) {
-            for (e, x) in b.iter_mut().zip(wa) {
-                *e += x * aa;
-            }
+        for (e, wt) in b.iter_mut().zip(self.w.chunks_exact(nd.max(1))) {
+            *e += wt.iter().zip(&a).map(|(x, y)| x * y).sum::<f64>();
         }
         self.backward(&mut b)?;
         a.extend(b);
@@ -574,14 +584,21 @@ pub fn reduce<'a, 'p>(pr: &'a Prepared<'p>, active: &[bool], lu: bool) -> Option
         let r = r?;
         Some((*pos.get(r)?, be))
     };
-    // (An LP has no Hessian: its reduced one is empty.)
-    let np = if pr.is_lp() { 0 } else { nr };
-    let mut pr_d = DMatrix::<f64>::zeros(np, np);
-    let mut touched: Vec<(usize, usize)> = Vec::with_capacity(pr.pent.len());
+    // The reduced Hessian's nonzeros, by row then column (an entry met
+    // twice summed in the order met), for the refinement's products. (An
+    // LP has no Hessian: its reduced one is empty.)
+    let mut p_all: Vec<(usize, usize, f64)> = Vec::with_capacity(pr.pent.len());
     for &(r, c, v) in &pr.pent {
         if let (Some((ur, br)), Some((uc, bc))) = (tcol(r), tcol(c)) {
-            add(&mut pr_d, ur, uc, br * bc * v);
-            touched.push((ur, uc));
+            p_all.push((ur, uc, br * bc * v));
+        }
+    }
+    p_all.sort_by_key(|e| (e.0, e.1));
+    let mut p_sum: Vec<(usize, usize, f64)> = Vec::with_capacity(p_all.len());
+    for (r, c, v) in p_all {
+        match p_sum.last_mut() {
+            Some(l) if l.0 == r && l.1 == c => l.2 += v,
+            _ => p_sum.push((r, c, v)),
         }
     }
     let mut ar = DMatrix::<f64>::zeros(nk, nr);
@@ -594,30 +611,27 @@ pub fn reduce<'a, 'p>(pr: &'a Prepared<'p>, active: &[bool], lu: bool) -> Option
     }
     // 2. Roots whose Hessian is a positive diagonal alone are condensed
     // (only the entries written can be nonzero).
-    let at = |r: usize, c: usize| pr_d.get((r, c)).copied().unwrap_or(0.0);
-    let pmax = touched
-        .iter()
-        .fold(0.0f64, |a, &(r, c)| a.max(at(r, c).abs()));
+    let pmax = p_sum.iter().fold(0.0f64, |a, e| a.max(e.2.abs()));
     let mut off_diag = vec![false; nr];
-    for &(r, c) in &touched {
-        if r != c && at(r, c) != 0.0 {
+    let mut pdiag = vec![0.0; nr];
+    for &(r, c, v) in &p_sum {
+        if r == c {
+            if let Some(d) = pdiag.get_mut(r) {
+                *d = v;
+            }
+        } else if v != 0.0 {
             if let Some(o) = off_diag.get_mut(r) {
                 *o = true;
             }
         }
     }
     let cond: Vec<bool> = (0..nr)
-        .map(|u| at(u, u) > 1e-8 * pmax.max(1e-300) && !off_diag.get(u).copied().unwrap_or(true))
+        .map(|u| {
+            pdiag.get(u).copied().unwrap_or(0.0) > 1e-8 * pmax.max(1e-300)
+                && !off_diag.get(u).copied().unwrap_or(true)
+        })
         .collect();
-    // The reduced Hessian's nonzeros, by row then column, for the
-    // refinement's products.
-    touched.sort_unstable();
-    touched.dedup();
-    let p_nz: Vec<(usize, usize, f64)> = touched
-        .iter()
-        .map(|&(r, c)| (r, c, at(r, c)))
-        .filter(|e| e.2 != 0.0)
-        .collect();
+    let p_nz: Vec<(usize, usize, f64)> = p_sum.into_iter().filter(|e| e.2 != 0.0).collect();
     let dense: Vec<usize> = (0..nr)
         .filter(|u| !cond.get(*u).copied().unwrap_or(false))
         .collect();
@@ -628,7 +642,21 @@ pub fn reduce<'a, 'p>(pr: &'a Prepared<'p>, active: &[bool], lu: bool) -> Option
     let dim = nd + nk;
     let inv_d: Vec<f64> = diag
         .iter()
-        .map(|&u| 1.0 / pr_d.get((u, u)).copied().unwrap_or(1.0))
+        .map(|&u| 1.0 / pdiag.get(u).copied().unwrap_or(1.0))
+        .collect();
+    // The Hessian's entries among the dense roots, in their own indices.
+    let mut in_dense = vec![usize::MAX; nr];
+    for (a, &u) in dense.iter().enumerate() {
+        if let Some(e) = in_dense.get_mut(u) {
+            *e = a;
+        }
+    }
+    let p_dd: Vec<(usize, usize, f64)> = p_nz
+        .iter()
+        .filter_map(|&(r, c, v)| {
+            let (a, b) = (*in_dense.get(r)?, *in_dense.get(c)?);
+            (a != usize::MAX && b != usize::MAX).then_some((a, b, v))
+        })
         .collect();
     let _ = redundant;
     // The condensed roots' columns of the kept rows, their nonzeros only.
@@ -649,7 +677,7 @@ pub fn reduce<'a, 'p>(pr: &'a Prepared<'p>, active: &[bool], lu: bool) -> Option
     let lu = if dim == 0 || !lu {
         Solver::Empty
     } else {
-        factorise(pr.is_lp(), &dense, &diag, &inv_d, &pr_d, &ar, &dcol)?
+        factorise(pr.is_lp(), &dense, &diag, &inv_d, &p_dd, &ar, &dcol)?
     };
     Some(Factor {
         pr,
@@ -686,7 +714,7 @@ fn factorise(
     dense: &[usize],
     diag: &[usize],
     inv_d: &[f64],
-    pr_d: &DMatrix<f64>,
+    p_dd: &[(usize, usize, f64)],
     ar: &DMatrix<f64>,
     dcol: &DiagCols,
 ) -> Option<Solver> {
@@ -698,11 +726,11 @@ fn factorise(
         }
     }
     if !lp || nd < nk {
-        if let Some(b) = Blocks::new(dense, inv_d, pr_d, ar, dcol, nk) {
+        if let Some(b) = Blocks::new(dense, inv_d, p_dd, ar, dcol, nk) {
             return Some(Solver::Blocks(b));
         }
     }
-    Lu::new(nd + nk, kkt_matrix(dense, diag, inv_d, pr_d, ar, nk)).map(Solver::Kkt)
+    Lu::new(nd + nk, kkt_matrix(dense, diag, inv_d, p_dd, ar, nk)).map(Solver::Kkt)
 }
 
 /// The regularised, condensed KKT matrix of the reduced system, row by
@@ -713,17 +741,17 @@ fn kkt_matrix(
     dense: &[usize],
     diag: &[usize],
     inv_d: &[f64],
-    pr_d: &DMatrix<f64>,
+    p_dd: &[(usize, usize, f64)],
     ar: &DMatrix<f64>,
     nk: usize,
 ) -> Vec<f64> {
     let nd = dense.len();
     let dim = nd + nk;
     let mut k = DMatrix::<f64>::zeros(dim, dim);
+    for &(a, b, v) in p_dd {
+        add(&mut k, a, b, v);
+    }
     for (a, &u) in dense.iter().enumerate() {
-        for (b, &w) in dense.iter().enumerate() {
-            add(&mut k, a, b, pr_d.get((u, w)).copied().unwrap_or(0.0));
-        }
         add(&mut k, a, a, DELTA);
         for t in 0..nk {
             let v = ar.get((t, u)).copied().unwrap_or(0.0);
