@@ -310,6 +310,23 @@ mod tests {
     }
 
     #[test]
+    fn many_right_sides_at_once_are_each_solved() {
+        let m = vec![4.0, 2.0, -2.0, 2.0, 10.0, 5.0, -2.0, 5.0, 6.0];
+        let c = Chol::new(3, m, 1e-14).unwrap();
+        // B row-major, 3 rows of 2: the columns (1, -2, 0.5) and (0, 3, -1).
+        let mut b = vec![1.0, 0.0, -2.0, 3.0, 0.5, -1.0];
+        c.forward_rows(&mut b, 2).unwrap();
+        for (k, col) in [[1.0, -2.0, 0.5], [0.0, 3.0, -1.0]].iter().enumerate() {
+            let mut w = *col;
+            c.forward(&mut w).unwrap();
+            for i in 0..3 {
+                assert!((b[i * 2 + k] - w[i]).abs() < 1e-15, "{i},{k}");
+            }
+        }
+        assert!(c.forward_rows(&mut [0.0; 5], 2).is_none());
+    }
+
+    #[test]
     fn a_singular_matrix_is_refused() {
         let m = vec![1.0, 2.0, 2.0, 4.0];
         assert!(Lu::new(2, m).is_none());
