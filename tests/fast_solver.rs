@@ -162,8 +162,9 @@ fn couple_with_both_muscles_on_a_bound_is_certified() {
 /// A QP with a cap (the synergy stage's shape): min x0² + x1² + 4 x2² with
 /// x0 + x1 + x2 = 3, 0 <= x <= 1.1. Unconstrained by the cap the optimum
 /// is (4/3, 4/3, 1/3); the cap holds x0 = x1 = 1.1 and x2 = 0.8. From a
-/// guess with no row held, the violated caps join one at a time and the
-/// answer is certified, equal to the analytic optimum.
+/// guess with no row held, both violated caps join in one repair (a QP's
+/// first repairs join every violated row at once) and the answer is
+/// certified, equal to the analytic optimum.
 #[test]
 fn capped_qp_joins_violated_rows_and_matches_the_analytic_optimum() {
     let p = problem(
@@ -182,7 +183,7 @@ fn capped_qp_joins_violated_rows_and_matches_the_analytic_optimum() {
     let g = guess(&p, &[], vec![0.0; 3]);
     let c = fast::solve(&p, &g, fast::MAX_REPAIRS).unwrap();
     assert!(c.certificate.passed());
-    assert_eq!(c.repairs, 2);
+    assert_eq!(c.repairs, 1);
     let want = [1.1, 1.1, 0.8];
     for (x, w) in c.x.iter().zip(want) {
         assert!((x - w).abs() <= 1e-12, "{:?}", c.x);

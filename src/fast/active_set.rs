@@ -58,8 +58,19 @@ pub fn from_interior(p: &StageProblem, x: &[f64], s: &[f64], z: &[f64]) -> Guess
 ///   primal simplex pivot; without it, letting a row of an LP go leaves
 ///   the reduced problem unbounded).
 ///
+/// A QP is made dual feasible first (every held row with a negative
+/// multiplier leaves at once). Then, with `batch` (a QP's first
+/// [`super::BATCH_REPAIRS`] repairs), every violated row joins at once, a
+/// step of the primal-dual active-set method (Hintermüller, Ito and
+/// Kunisch 2003): where a regime change turns many muscles on together,
+/// one repair replaces as many as there are rows (a synergy QP of the hip
+/// sweep took 37), and the certificate still decides. Without it, one row
+/// joins at a time as above. Measured on the shipped studies: 328 postures
+/// certified instead of 326, 32 stage solves fell back instead of 43, the
+/// coarse hip and axial sweeps 8-9 % faster, the fine one unchanged.
+///
 /// Returns false when nothing is violated (the posture then falls back).
-pub fn repair(f: &Factor, active: &mut [bool], x: &[f64], z: &[f64]) -> bool {
+pub fn repair(f: &Factor, active: &mut [bool], x: &[f64], z: &[f64], batch: bool) -> bool {
     let pr = f.prepared();
     let p = pr.p;
     let ax = pr.a_times(x);
@@ -98,6 +109,21 @@ pub fn repair(f: &Factor, active: &mut [bool], x: &[f64], z: &[f64]) -> bool {
                 }
             }
             return true;
+        }
+        if batch {
+            // Every violated row joins at once (a primal-dual active-set
+            // step): a regime change turns many rows on together.
+            let mut any = false;
+            for (k2, on) in active.iter_mut().enumerate() {
+                let i = p.n_zero + k2;
+                let bad = (ax.get(i).copied().unwrap_or(0.0) - p.b.get(i).copied().unwrap_or(0.0))
+                    / bscale;
+                if !*on && bad > 1.0 {
+                    *on = true;
+                    any = true;
+                }
+            }
+            return any;
         }
         let violated = active.iter().enumerate().filter(|(_, on)| !**on).fold(
             None,

@@ -60,6 +60,9 @@ pub enum Rejected {
 /// posture falls back.
 pub const MAX_REPAIRS: usize = 40;
 
+/// A QP's first repairs join every violated row at once.
+pub const BATCH_REPAIRS: usize = 3;
+
 /// Solves stage problem `p` from `guess`, repairing it at most
 /// `max_repairs` times, or says why not.
 pub fn solve(p: &StageProblem, guess: &Guess, max_repairs: usize) -> Result<Certified, Rejected> {
@@ -106,7 +109,8 @@ pub fn solve(p: &StageProblem, guess: &Guess, max_repairs: usize) -> Result<Cert
                 repairs,
             });
         }
-        if !active_set::repair(&f, &mut active, &x, &z) {
+        let batch = !prep.is_lp() && repairs < BATCH_REPAIRS;
+        if !active_set::repair(&f, &mut active, &x, &z, batch) {
             return Err(Rejected::Certificate(cert));
         }
         x0 = x;
