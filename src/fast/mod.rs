@@ -192,7 +192,7 @@ fn walk(
     let mut x = x.to_vec();
     let mut held = 0;
     for _ in 0..tries {
-        let Some(k) = face.step(prep.p, prep, &active, &mut x) else {
+        let Some(k) = face.step(prep, &active, &mut x) else {
             break;
         };
         if let Some(on) = active.get_mut(k) {
@@ -271,13 +271,8 @@ impl Face {
     /// One step along the face from `x`: the first direction (either
     /// sign) that meets a row not held, moved along until it does; `x`
     /// moves there and the row (`k` among the `<=` rows) is returned.
-    fn step(
-        &mut self,
-        p: &StageProblem,
-        prep: &kkt::Prepared,
-        active: &[bool],
-        x: &mut [f64],
-    ) -> Option<usize> {
+    fn step(&mut self, prep: &kkt::Prepared, active: &[bool], x: &mut [f64]) -> Option<usize> {
+        let p = prep.p;
         let ax = prep.a_times(x);
         let (j, k, sign, t) = self.dirs.iter().enumerate().find_map(|(j, (_, adx))| {
             let amax = adx.iter().fold(0.0f64, |a, v| a.max(v.abs()));
