@@ -369,28 +369,26 @@ fn write_out(path: Option<&str>, text: &str) -> u8 {
 
 /// [`write_out`] for text in parts, written one after another through a
 /// buffer (not joined first).
-fn write_lines(path: Option<&str>, lines: &[String]) -> u8 {
-    fn all(w: impl Write, lines: &[String]) -> std::io::Result<()> {
+fn write_lines<T: AsRef<[u8]>>(path: Option<&str>, parts: &[T]) -> u8 {
+    fn all<T: AsRef<[u8]>>(w: impl Write, parts: &[T]) -> std::io::Result<()> {
         let mut w = std::io::BufWriter::with_capacity(1 << 16, w);
-        for l in lines {
-            w.write_all(l.as_bytes())?;
+        for part in parts {
+            w.write_all(part.as_ref())?;
         }
         w.flush()
     }
-    let (r, what) = match path {
-        Some(p) => (
-            std::fs::File::create(p).and_then(|f| all(f, lines)),
-            format!("`{p}`"),
-        ),
-        None => (all(std::io::stdout().lock(), lines), "stdout".to_string()),
+    let r = match path {
+        Some(p) => std::fs::File::create(p).and_then(|f| all(f, parts)),
+        None => all(std::io::stdout().lock(), parts),
     };
-    match r {
-        Ok(()) => OK,
-        Err(e) => {
-            eprintln!(
-                "error: cannot write {}{what}: {e}",
-                if path.is_some() { "" } else { "to " }
-            );
+    match (r, path) {
+        (Ok(()), _) => OK,
+        (Err(e), Some(p)) => {
+            eprintln!("error: cannot write `{p}`: {e}");
+            USAGE
+        }
+        (Err(e), None) => {
+            eprintln!("error: cannot write to stdout: {e}");
             USAGE
         }
     }
@@ -398,25 +396,7 @@ fn write_lines(path: Option<&str>, lines: &[String]) -> u8 {
 
 /// [`write_out`] for bytes (Parquet).
 fn write_bytes(path: Option<&str>, text: &[u8]) -> u8 {
-    match path {
-        Some(p) => match std::fs::write(p, text) {
-            Ok(()) => OK,
-            Err(e) => {
-                eprintln!("error: cannot write `{p}`: {e}");
-                USAGE
-            }
-        },
-        None => {
-            let mut o = std::io::stdout().lock();
-            match o.write_all(text).and_then(|()| o.flush()) {
-                Ok(()) => OK,
-                Err(e) => {
-                    eprintln!("error: cannot write to stdout: {e}");
-                    USAGE
-                }
-            }
-        }
-    }
+    write_lines(path, &[text])
 }
 
 /// Refuses an output path that names a file the model was read from:

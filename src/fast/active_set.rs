@@ -76,13 +76,17 @@ pub fn repair(f: &Factor, active: &mut [bool], x: &[f64], z: &[f64], batch: bool
     let ax = pr.a_times(x);
     let bscale = super::TOL * (1.0 + p.b.iter().fold(0.0f64, |a, v| a.max(v.abs())));
     let zscale = super::TOL * (1.0 + z.iter().fold(0.0f64, |a, v| a.max(v.abs())));
+    // How far `<=` row `k` is violated, in allowances (above 1: violated).
+    let violation = |k: usize| {
+        let i = p.n_zero + k;
+        (ax.get(i).copied().unwrap_or(0.0) - p.b.get(i).copied().unwrap_or(0.0)) / bscale
+    };
     let mut worst: Option<(usize, f64)> = None;
     for (k, on) in active.iter().enumerate() {
-        let i = p.n_zero + k;
         let bad = if *on {
-            -z.get(i).copied().unwrap_or(0.0) / zscale
+            -z.get(p.n_zero + k).copied().unwrap_or(0.0) / zscale
         } else {
-            (ax.get(i).copied().unwrap_or(0.0) - p.b.get(i).copied().unwrap_or(0.0)) / bscale
+            violation(k)
         };
         if bad > 1.0 && worst.is_none_or(|(_, w)| bad > w) {
             worst = Some((k, bad));
@@ -115,10 +119,7 @@ pub fn repair(f: &Factor, active: &mut [bool], x: &[f64], z: &[f64], batch: bool
             // step): a regime change turns many rows on together.
             let mut any = false;
             for (k2, on) in active.iter_mut().enumerate() {
-                let i = p.n_zero + k2;
-                let bad = (ax.get(i).copied().unwrap_or(0.0) - p.b.get(i).copied().unwrap_or(0.0))
-                    / bscale;
-                if !*on && bad > 1.0 {
+                if !*on && violation(k2) > 1.0 {
                     *on = true;
                     any = true;
                 }
@@ -128,9 +129,7 @@ pub fn repair(f: &Factor, active: &mut [bool], x: &[f64], z: &[f64], batch: bool
         let violated = active.iter().enumerate().filter(|(_, on)| !**on).fold(
             None,
             |w: Option<(usize, f64)>, (k2, _)| {
-                let i = p.n_zero + k2;
-                let bad = (ax.get(i).copied().unwrap_or(0.0) - p.b.get(i).copied().unwrap_or(0.0))
-                    / bscale;
+                let bad = violation(k2);
                 if bad > 1.0 && w.is_none_or(|(_, wb)| bad > wb) {
                     Some((k2, bad))
                 } else {
