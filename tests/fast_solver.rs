@@ -163,7 +163,7 @@ fn couple_with_both_muscles_on_a_bound_is_certified() {
 /// x0 + x1 + x2 = 3, 0 <= x <= 1.1. Unconstrained by the cap the optimum
 /// is (4/3, 4/3, 1/3); the cap holds x0 = x1 = 1.1 and x2 = 0.8. From a
 /// guess with no row held, both violated caps join in one repair (a QP's
-/// first repairs join every violated row at once) and the answer is
+/// first repairs join every violated row together) and the answer is
 /// certified, equal to the analytic optimum.
 #[test]
 fn capped_qp_joins_violated_rows_and_matches_the_analytic_optimum() {
@@ -191,6 +191,37 @@ fn capped_qp_joins_violated_rows_and_matches_the_analytic_optimum() {
     let f = 1.1f64 * 1.1 * 2.0 + 4.0 * 0.64;
     assert!((c.certificate.objective - f).abs() <= 1e-12);
     assert!((clarabel_objective(&p) - f).abs() <= 1e-7 * f);
+}
+
+/// The capped QP above from a guess that holds x2 at 0: there x0 = x1 =
+/// 1.5 break both caps and the multiplier of `x2 >= 0` is -3 (x2's
+/// stationarity, 8 x2 + λ - z = 0 with λ = -3 from x0's). One repair
+/// drops that row and joins both caps together (a primal-dual active-set
+/// step; dropping first and joining next took two), and the answer is
+/// the analytic optimum.
+#[test]
+fn a_qp_repair_drops_and_joins_rows_together() {
+    let p = problem(
+        &[2.0, 2.0, 8.0],
+        &[0.0; 3],
+        &[(&[1.0, 1.0, 1.0], 3.0)],
+        &[
+            (&[1.0, 0.0, 0.0], 1.1),
+            (&[0.0, 1.0, 0.0], 1.1),
+            (&[0.0, 0.0, 1.0], 1.1),
+            (&[-1.0, 0.0, 0.0], 0.0),
+            (&[0.0, -1.0, 0.0], 0.0),
+            (&[0.0, 0.0, -1.0], 0.0),
+        ],
+    );
+    let g = guess(&p, &[5], vec![1.5, 1.5, 0.0]);
+    let c = fast::solve(&p, &g, fast::MAX_REPAIRS).unwrap();
+    assert!(c.certificate.passed());
+    assert_eq!(c.repairs, 1);
+    assert_eq!(c.next.active, [true, true, false, false, false, false]);
+    for (x, w) in c.x.iter().zip([1.1, 1.1, 0.8]) {
+        assert!((x - w).abs() <= 1e-12, "{:?}", c.x);
+    }
 }
 
 /// x0 + x1 = 3 with 0 <= x <= 1: infeasible. No guess is certified; the

@@ -58,16 +58,22 @@ pub fn from_interior(p: &StageProblem, x: &[f64], s: &[f64], z: &[f64]) -> Guess
 ///   primal simplex pivot; without it, letting a row of an LP go leaves
 ///   the reduced problem unbounded).
 ///
-/// A QP is made dual feasible first (every held row with a negative
-/// multiplier leaves at once). Then, with `batch` (a QP's first
-/// [`super::BATCH_REPAIRS`] repairs), every violated row joins at once, a
-/// step of the primal-dual active-set method (Hintermüller, Ito and
-/// Kunisch 2003): where a regime change turns many muscles on together,
-/// one repair replaces as many as there are rows (a synergy QP of the hip
-/// sweep took 37), and the certificate still decides. Without it, one row
-/// joins at a time as above. Measured on the shipped studies: 328 postures
-/// certified instead of 326, 32 stage solves fell back instead of 43, the
-/// coarse hip and axial sweeps 8-9 % faster, the fine one unchanged.
+/// With `batch` (a QP's first [`super::BATCH_REPAIRS`] repairs), every
+/// held row with a negative multiplier leaves and every violated row
+/// joins in the same repair, a step of the primal-dual active-set method
+/// (Hintermüller, Ito and Kunisch 2003): where a regime change turns many
+/// muscles on and others off together, one repair replaces as many as
+/// there are rows (a synergy QP of the hip sweep took 37), and the
+/// certificate still decides. That method can circle on a Hessian like
+/// the pelvis's (measured: 12 such steps left a hip posture further from
+/// its answer than it began), so after them a QP is made dual feasible
+/// (every held row with a negative multiplier leaves at once) and then one
+/// violated row joins at a time, as above, a dual active-set method from a
+/// dual feasible start. Measured on the shipped studies against dropping
+/// and joining in separate repairs for the first 3: 330 postures certified
+/// instead of 328, 24 stage solves fell back instead of 32; on the hip
+/// sweeps of 1,001 and 121 postures and the axial one of 81, 374 QP
+/// repairs instead of 466, and none of them fell back (2 did).
 ///
 /// Returns false when nothing is violated (the posture then falls back).
 pub fn repair(f: &Factor, active: &mut [bool], x: &[f64], z: &[f64], batch: bool) -> bool {
@@ -106,18 +112,16 @@ pub fn repair(f: &Factor, active: &mut [bool], x: &[f64], z: &[f64], batch: bool
             .filter(|(k2, on)| **on && -z.get(p.n_zero + k2).copied().unwrap_or(0.0) > zscale)
             .map(|(k2, _)| k2)
             .collect();
-        if !negative.is_empty() {
+        if batch {
+            // Every violated row joins and every held row with a negative
+            // multiplier leaves, at once (a primal-dual active-set step):
+            // a regime change turns many rows on and off together.
+            let mut any = !negative.is_empty();
             for k2 in negative {
                 if let Some(on) = active.get_mut(k2) {
                     *on = false;
                 }
             }
-            return true;
-        }
-        if batch {
-            // Every violated row joins at once (a primal-dual active-set
-            // step): a regime change turns many rows on together.
-            let mut any = false;
             for (k2, on) in active.iter_mut().enumerate() {
                 if !*on && violation(k2) > 1.0 {
                     *on = true;
@@ -125,6 +129,14 @@ pub fn repair(f: &Factor, active: &mut [bool], x: &[f64], z: &[f64], batch: bool
                 }
             }
             return any;
+        }
+        if !negative.is_empty() {
+            for k2 in negative {
+                if let Some(on) = active.get_mut(k2) {
+                    *on = false;
+                }
+            }
+            return true;
         }
         let violated = active.iter().enumerate().filter(|(_, on)| !**on).fold(
             None,

@@ -60,8 +60,10 @@ pub enum Rejected {
 /// posture falls back.
 pub const MAX_REPAIRS: usize = 40;
 
-/// A QP's first repairs join every violated row at once.
-pub const BATCH_REPAIRS: usize = 3;
+/// A QP's first repairs join every violated row and drop every negative
+/// multiplier at once ([`active_set::repair`]); 3, 6, 12 and 40 were
+/// measured, and 6 alone made no QP of the BENCHMARKS sweeps fall back.
+pub const BATCH_REPAIRS: usize = 6;
 
 /// Solves stage problem `p` from `guess`, repairing it at most
 /// `max_repairs` times, or says why not.
