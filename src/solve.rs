@@ -557,7 +557,10 @@ pub fn solve_posture(
         }
         let t0 = Instant::now();
         // The certified fast path first, where the previous posture left a
-        // guess; Clarabel where it has none or its certificate fails.
+        // guess; Clarabel where its certificate fails. With no guess, a QP
+        // tries from no row held ([`crate::fast::cold`]), and only its
+        // certified answer counts: the rest is Clarabel's first posture,
+        // not a fallback.
         let guess = solvers.guesses.get(s.idx()).cloned().flatten();
         let fast = match (&guess, solvers.fast) {
             (Some(g), true) => Some(crate::fast::solve(
@@ -565,6 +568,10 @@ pub fn solve_posture(
                 g,
                 solvers.max_repairs.unwrap_or(crate::fast::MAX_REPAIRS),
             )),
+            (None, true) => {
+                let most = crate::fast::COLD_REPAIRS;
+                crate::fast::cold(p, solvers.max_repairs.map_or(most, |m| m.min(most))).map(Ok)
+            }
             _ => None,
         };
         let (status, x, z, iterations, path) = if let Some(Ok(c)) = fast {

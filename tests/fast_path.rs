@@ -137,9 +137,12 @@ fn pelvis_hip_sweep_is_mostly_certified() {
     let study = c.model.study_by_name("s").unwrap();
     let (certified, fallbacks) = check_study(&c, study, "hip sweep");
     // 31 postures in chunks of study::CHUNK: all but each chunk's first
-    // have a previous posture, two stages each.
-    let with_previous = 31 - 31usize.div_ceil(pelv::study::CHUNK);
-    assert_eq!(certified + fallbacks, 2 * with_previous);
+    // have a previous posture, two stages each; each chunk's first QP is
+    // tried from no row held (`fast::cold`), and on this sweep it is
+    // certified.
+    let chunks = 31usize.div_ceil(pelv::study::CHUNK);
+    let with_previous = 31 - chunks;
+    assert_eq!(certified + fallbacks, 2 * with_previous + chunks);
     assert!(
         certified >= with_previous,
         "{certified} certified, {fallbacks} fell back"

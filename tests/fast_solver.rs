@@ -224,6 +224,40 @@ fn a_qp_repair_drops_and_joins_rows_together() {
     }
 }
 
+/// The capped QP with no guess at all (a chunk's first posture): from no
+/// row held, the equality row alone gives (4/3, 4/3, 1/3), both caps
+/// join, and the answer is the analytic optimum. An LP has no such start
+/// (nothing held leaves it unbounded): `cold` declines it.
+#[test]
+fn a_qp_with_no_guess_is_certified_from_no_row_held() {
+    let p = problem(
+        &[2.0, 2.0, 8.0],
+        &[0.0; 3],
+        &[(&[1.0, 1.0, 1.0], 3.0)],
+        &[
+            (&[1.0, 0.0, 0.0], 1.1),
+            (&[0.0, 1.0, 0.0], 1.1),
+            (&[0.0, 0.0, 1.0], 1.1),
+            (&[-1.0, 0.0, 0.0], 0.0),
+            (&[0.0, -1.0, 0.0], 0.0),
+            (&[0.0, 0.0, -1.0], 0.0),
+        ],
+    );
+    let c = fast::cold(&p, fast::COLD_REPAIRS).unwrap();
+    assert!(c.certificate.passed());
+    assert_eq!(c.repairs, 1);
+    for (x, w) in c.x.iter().zip([1.1, 1.1, 0.8]) {
+        assert!((x - w).abs() <= 1e-12, "{:?}", c.x);
+    }
+    let lp = problem(
+        &[0.0; 4],
+        &[0.0, 0.0, 0.0, 1.0],
+        &[(&[1.0, 1.0, 1.0, 0.0], 3.0)],
+        &MIN_MAX_ROWS,
+    );
+    assert!(fast::cold(&lp, fast::COLD_REPAIRS).is_none());
+}
+
 /// x0 + x1 = 3 with 0 <= x <= 1: infeasible. No guess is certified; the
 /// posture would go to Clarabel, which proves the infeasibility.
 #[test]
@@ -318,13 +352,19 @@ fn the_hip_regime_change_is_certified_from_the_previous_posture() {
         assert_eq!(g.stages.len(), 2);
         assert_eq!(g.stages.len(), w.stages.len());
         for (k, (gs, ws)) in g.stages.iter().zip(&w.stages).enumerate() {
+            // The first posture's LP has no guess: Clarabel. Its QP is
+            // tried from no row held and is certified or goes to
+            // Clarabel, never a fallback.
             let want = match (i, k) {
-                (0, _) => Some(pelv::solve::Path::Clarabel),
+                (0, 0) => Some(pelv::solve::Path::Clarabel),
                 (_, 0) => Some(pelv::solve::Path::Certified),
                 _ => None,
             };
             if let Some(want) = want {
                 assert_eq!(gs.path, want, "posture {i} {}", gs.name);
+            }
+            if i == 0 {
+                assert_ne!(gs.path, pelv::solve::Path::Fallback, "{}", gs.name);
             }
             if gs.path == pelv::solve::Path::Fallback {
                 fell_back += 1;
@@ -339,7 +379,14 @@ fn the_hip_regime_change_is_certified_from_the_previous_posture() {
         }
     }
     assert_eq!(solvers.fallbacks, fell_back);
-    assert_eq!(solvers.certified, 2 * (ps.len() - 1) - fell_back);
+    // The first posture's QP, if certified from no row held, counts too.
+    let cold = got.first().map_or(0, |g| {
+        g.stages
+            .iter()
+            .filter(|s| s.path == pelv::solve::Path::Certified)
+            .count()
+    });
+    assert_eq!(solvers.certified, 2 * (ps.len() - 1) - fell_back + cold);
     eprintln!(
         "hip 4.5-6 deg: {} stage solves certified, {fell_back} fell back",
         solvers.certified

@@ -513,8 +513,8 @@ fn gait10dof18musc_static_optimisation_with_reserves_equals_opensims() {
 /// --reserves 100 --residuals 1000`, then `pelv run --motion` over three rows
 /// of OpenSim's walking motion (tests/fixtures/opensim/gait2392_walk1_ik_3rows.mot,
 /// degrees) to StaticOptimization's two storage files: a column per muscle
-/// and per actuator, and every value that of the library's solve of the
-/// same imported model at the row's posture.
+/// and per actuator, every value that of the library's study of the same
+/// imported model and motion, and every row's optimum Clarabel's.
 #[test]
 fn gait2392_with_reserves_runs_a_walk_to_sto() {
     let dir = std::env::temp_dir().join(format!("pelv-gait-sto-{}", std::process::id()));
@@ -590,6 +590,35 @@ fn gait2392_with_reserves_runs_a_walk_to_sto() {
                 .unwrap_or_else(|f| panic!("{:#?}", f.diags))
         })
         .collect();
+    // The run is the library's study of the motion (the certified fast
+    // path, its first row's QP from no row held), and every row's optimum
+    // is Clarabel's fresh one to 1e-6. Muscle by muscle the file is
+    // compared with that study, not with Clarabel: an interior point
+    // leaves a muscle at rest above zero (per_brev_r at 0.0048 N of its
+    // 435 N on the first row, 1.1e-5 in activation), where the certified
+    // answer holds it at its bound.
+    let (study, d) = pelv::table::motion_study(&c.model, &mot, &motion);
+    assert!(!d.iter().any(|d| d.is_error()), "{d:#?}");
+    let study = study.unwrap();
+    let fresh = sols;
+    let sols: Vec<pelv::solve::Solution> =
+        pelv::study::run_study(&c.model, lay, &study, &[], true, &|| {})
+            .solutions
+            .into_iter()
+            .map(|r| r.unwrap_or_else(|f| panic!("{:#?}", f.diags)))
+            .collect();
+    assert_eq!(sols.len(), 3);
+    for (s, f) in sols.iter().zip(&fresh) {
+        for (a, b) in s.stages.iter().zip(&f.stages) {
+            assert!(
+                (a.objective - b.objective).abs() <= 1e-6 * b.objective.abs().max(1e-12),
+                "{}: {} vs {}",
+                a.name,
+                a.objective,
+                b.objective
+            );
+        }
+    }
     for kind in ["force", "activation"] {
         let f = dir.join(format!("so/_3DGaitModel2392_StaticOptimization_{kind}.sto"));
         let text = std::fs::read_to_string(&f).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
@@ -608,17 +637,15 @@ fn gait2392_with_reserves_runs_a_walk_to_sto() {
                     .find(|(_, e)| e.name == *name)
                     .unwrap()
                     .0;
-                // The run solves its rows on the certified fast path after the
-                // first, the library with Clarabel alone (an interior point
-                // leaves a muscle at rest 1e-6 above zero): 1e-5 in activation.
+                // The same study: only the file's digits between them.
                 let fmax = pelv::eval::eval(
                     &c.model.elements[e].fmax.as_ref().unwrap().e,
                     &pelv::eval::Env::default(),
                 );
                 let (want, tol) = if kind == "force" {
-                    (sol.force(e), 1e-5 * fmax.abs())
+                    (sol.force(e), 1e-9 * fmax.abs())
                 } else {
-                    (sol.activation(e).unwrap(), 1e-5)
+                    (sol.activation(e).unwrap(), 1e-9)
                 };
                 assert!((got - want).abs() <= tol, "{kind} {name}: {got} vs {want}");
             }

@@ -124,6 +124,35 @@ pub fn solve(p: &StageProblem, guess: &Guess, max_repairs: usize) -> Result<Cert
     Err(last)
 }
 
+/// How many repairs a QP with no guess ([`cold`]) may take before it goes
+/// to Clarabel.
+pub const COLD_REPAIRS: usize = 12;
+
+/// A QP stage's answer with no guess to start from (a chunk's first
+/// posture), or `None` (an LP, a cone, or no certificate within
+/// `max_repairs`): from no `<=` row held, the minimum of the objective on
+/// the equality rows alone, repaired as any wrong guess is. The first
+/// repairs join every violated row and drop every negative multiplier at
+/// once ([`active_set::repair`]), which is what a start with nothing held
+/// needs. Measured over every study in examples/ and the BENCHMARKS
+/// sweeps: 28 of 34 chunk starts certified, most after 1 or 9 repairs
+/// (0.2-0.9 ms, against 1.2 ms for Clarabel's QP and 0.3-0.5 ms more to
+/// read its active set); the 6 others needed 15-35 and go to Clarabel
+/// after 12. An LP has no such start: with nothing held its reduced
+/// problem is unbounded.
+pub fn cold(p: &StageProblem, max_repairs: usize) -> Option<Certified> {
+    if p.kind != crate::lower::ProblemKind::QP {
+        return None;
+    }
+    let start = Guess {
+        active: vec![false; p.n_nonneg],
+        x: vec![0.0; p.q.len()],
+        z: Vec::new(),
+        order: None,
+    };
+    solve(p, &start, max_repairs).ok()
+}
+
 /// How many rows [`vertex`] holds at most on its way to a vertex.
 pub const VERTEX_TRIES: usize = 512;
 
