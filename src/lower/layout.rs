@@ -20,6 +20,10 @@ pub struct Layout {
     pub joint_bodies: Vec<Vec<BodyId>>,
     /// Per joint: its index among the joints that carry a moment.
     pub moment_index: Vec<Option<usize>>,
+    /// Per body of `bodies`: the elements on it and the joints acting on
+    /// it, each with its place among that element's or joint's bodies
+    /// (the equilibrium rows' columns, found once instead of per posture).
+    pub on_body: Vec<(Vec<(usize, usize)>, Vec<(usize, usize)>)>,
     pub n_elem: usize,
     pub n_joint: usize,
     /// Force scale in N and length scale in m.
@@ -175,8 +179,22 @@ pub fn layout(model: &Model, env: &Env) -> Layout {
         .map(|e| e.fmax.as_ref().map(|f| eval_val(f, env, &mut diags)))
         .collect();
     let a0 = ratio_scale(f0, &fmax, 1.0);
+    let on = |bodies: &Vec<BodyId>, body: BodyId| bodies.iter().position(|x| *x == body);
+    let on_body = touched
+        .iter()
+        .map(|&body| {
+            let elems = (elem_bodies.iter().enumerate())
+                .filter_map(|(e, bodies)| Some((e, on(bodies, body)?)))
+                .collect();
+            let joints = (joint_bodies.iter().enumerate())
+                .filter_map(|(j, bodies)| Some((j, on(bodies, body)?)))
+                .collect();
+            (elems, joints)
+        })
+        .collect();
     Layout {
         bodies: touched,
+        on_body,
         elem_bodies,
         joint_bodies,
         moment_index,
