@@ -21,9 +21,9 @@ pub struct Layout {
     /// Per joint: its index among the joints that carry a moment.
     pub moment_index: Vec<Option<usize>>,
     /// Per body of `bodies`: the elements on it and the joints acting on
-    /// it, each with its place among that element's or joint's bodies
-    /// (the equilibrium rows' columns, found once instead of per posture).
-    pub on_body: Vec<(Vec<(usize, usize)>, Vec<(usize, usize)>)>,
+    /// it (the equilibrium rows' columns, found once instead of per
+    /// posture).
+    pub on_body: Vec<OnBody>,
     pub n_elem: usize,
     pub n_joint: usize,
     /// Force scale in N and length scale in m.
@@ -36,6 +36,14 @@ pub struct Layout {
     /// near `f0` over the median fmax where the loads are far above the
     /// muscles' strength.
     pub a0: f64,
+}
+
+/// The elements on one body and the joints acting on it, each as its
+/// index and the body's place among that element's or joint's bodies.
+#[derive(Clone, Debug, Default)]
+pub struct OnBody {
+    pub elems: Vec<(usize, usize)>,
+    pub joints: Vec<(usize, usize)>,
 }
 
 impl Layout {
@@ -189,7 +197,7 @@ pub fn layout(model: &Model, env: &Env) -> Layout {
             let joints = (joint_bodies.iter().enumerate())
                 .filter_map(|(j, bodies)| Some((j, on(bodies, body)?)))
                 .collect();
-            (elems, joints)
+            OnBody { elems, joints }
         })
         .collect();
     Layout {

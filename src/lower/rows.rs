@@ -72,12 +72,12 @@ fn coef(c: &[Vec<[[f64; 6]; 3]>], j: usize, i: usize, k: usize, comp: usize) -> 
 /// Per body six rows; entries in column order per row.
 pub(super) fn equilibrium(b: &mut Builder, model: &Model, lay: &Layout, nums: &Numbers) {
     let mut entries = Vec::new();
-    for ((bi, &body), (elems, joints)) in lay.bodies.iter().enumerate().zip(&lay.on_body) {
+    for ((bi, &body), on) in lay.bodies.iter().enumerate().zip(&lay.on_body) {
         for comp in 0..6usize {
             let row = 6 * bi + comp;
             let scale = lay.row_scale(row);
             entries.clear();
-            for &(e, i) in elems {
+            for &(e, i) in &on.elems {
                 let c = nums
                     .elem_coef
                     .get(e)
@@ -88,13 +88,13 @@ pub(super) fn equilibrium(b: &mut Builder, model: &Model, lay: &Layout, nums: &N
                 let s = nums.elem_scale.get(e).copied().unwrap_or(1.0);
                 entries.push((e, c * s / scale));
             }
-            for &(j, i) in joints {
+            for &(j, i) in &on.joints {
                 for k in 0..3 {
                     let c = coef(&nums.joint_coef, j, i, k, comp);
                     entries.push((lay.joint_col(j, k), c * lay.f0 / scale));
                 }
             }
-            for &(j, i) in joints {
+            for &(j, i) in &on.joints {
                 for k in 0..3 {
                     if let Some(col) = lay.moment_col(j, k) {
                         let c = coef(&nums.moment_coef, j, i, k, comp);
