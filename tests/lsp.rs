@@ -183,7 +183,8 @@ fn lsp_session() {
 /// is a document symbol.
 #[test]
 fn lsp_shows_a_failing_test_at_its_expectation() {
-    let dir = std::env::temp_dir().join(format!("pelv-lsp-test-{}", std::process::id()));
+    // Under target/tmp, overwritten by the next run (not left in /tmp).
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("pelv-lsp-test");
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("model.pelv");
     let text = BROKEN.replace("beem", "beam")

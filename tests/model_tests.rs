@@ -11,7 +11,8 @@ use std::process::Command;
 const BEAM: &str = include_str!("../examples/worked_beam.pelv");
 
 fn dir(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("pelv-modeltest-{}-{tag}", std::process::id()));
+    // Under target/tmp, emptied by the next run (not left in /tmp).
+    let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("pelv-modeltest-{tag}"));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d

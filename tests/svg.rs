@@ -177,7 +177,8 @@ fn root() -> PathBuf {
 }
 
 fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("pelv-svg-{}", std::process::id()));
+    // Under target/tmp, overwritten by the next run (not left in /tmp).
+    let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join("pelv-svg");
     std::fs::create_dir_all(&d).unwrap();
     d.join(name)
 }
