@@ -159,15 +159,10 @@ fn couple_with_both_muscles_on_a_bound_is_certified() {
     assert!((clarabel_objective(&p) - 1.0).abs() <= 1e-7);
 }
 
-/// A QP with a cap (the synergy stage's shape): min x0² + x1² + 4 x2² with
-/// x0 + x1 + x2 = 3, 0 <= x <= 1.1. Unconstrained by the cap the optimum
-/// is (4/3, 4/3, 1/3); the cap holds x0 = x1 = 1.1 and x2 = 0.8. From a
-/// guess with no row held, both violated caps join in one repair (a QP's
-/// first repairs join every violated row together) and the answer is
-/// certified, equal to the analytic optimum.
-#[test]
-fn capped_qp_joins_violated_rows_and_matches_the_analytic_optimum() {
-    let p = problem(
+/// min x0² + x1² + 4 x2² with x0 + x1 + x2 = 3 and 0 <= x <= 1.1: the
+/// `<=` rows are the three caps, then the three `x >= 0`.
+fn capped_qp() -> StageProblem {
+    problem(
         &[2.0, 2.0, 8.0],
         &[0.0; 3],
         &[(&[1.0, 1.0, 1.0], 3.0)],
@@ -179,7 +174,18 @@ fn capped_qp_joins_violated_rows_and_matches_the_analytic_optimum() {
             (&[0.0, -1.0, 0.0], 0.0),
             (&[0.0, 0.0, -1.0], 0.0),
         ],
-    );
+    )
+}
+
+/// A QP with a cap (the synergy stage's shape): min x0² + x1² + 4 x2² with
+/// x0 + x1 + x2 = 3, 0 <= x <= 1.1. Unconstrained by the cap the optimum
+/// is (4/3, 4/3, 1/3); the cap holds x0 = x1 = 1.1 and x2 = 0.8. From a
+/// guess with no row held, both violated caps join in one repair (a QP's
+/// first repairs join every violated row together) and the answer is
+/// certified, equal to the analytic optimum.
+#[test]
+fn capped_qp_joins_violated_rows_and_matches_the_analytic_optimum() {
+    let p = capped_qp();
     let g = guess(&p, &[], vec![0.0; 3]);
     let c = fast::solve(&p, &g, fast::MAX_REPAIRS).unwrap();
     assert!(c.certificate.passed());
@@ -201,19 +207,7 @@ fn capped_qp_joins_violated_rows_and_matches_the_analytic_optimum() {
 /// the analytic optimum.
 #[test]
 fn a_qp_repair_drops_and_joins_rows_together() {
-    let p = problem(
-        &[2.0, 2.0, 8.0],
-        &[0.0; 3],
-        &[(&[1.0, 1.0, 1.0], 3.0)],
-        &[
-            (&[1.0, 0.0, 0.0], 1.1),
-            (&[0.0, 1.0, 0.0], 1.1),
-            (&[0.0, 0.0, 1.0], 1.1),
-            (&[-1.0, 0.0, 0.0], 0.0),
-            (&[0.0, -1.0, 0.0], 0.0),
-            (&[0.0, 0.0, -1.0], 0.0),
-        ],
-    );
+    let p = capped_qp();
     let g = guess(&p, &[5], vec![1.5, 1.5, 0.0]);
     let c = fast::solve(&p, &g, fast::MAX_REPAIRS).unwrap();
     assert!(c.certificate.passed());
@@ -230,19 +224,7 @@ fn a_qp_repair_drops_and_joins_rows_together() {
 /// (nothing held leaves it unbounded): `cold` declines it.
 #[test]
 fn a_qp_with_no_guess_is_certified_from_no_row_held() {
-    let p = problem(
-        &[2.0, 2.0, 8.0],
-        &[0.0; 3],
-        &[(&[1.0, 1.0, 1.0], 3.0)],
-        &[
-            (&[1.0, 0.0, 0.0], 1.1),
-            (&[0.0, 1.0, 0.0], 1.1),
-            (&[0.0, 0.0, 1.0], 1.1),
-            (&[-1.0, 0.0, 0.0], 0.0),
-            (&[0.0, -1.0, 0.0], 0.0),
-            (&[0.0, 0.0, -1.0], 0.0),
-        ],
-    );
+    let p = capped_qp();
     let c = fast::cold(&p, fast::COLD_REPAIRS).unwrap();
     assert!(c.certificate.passed());
     assert_eq!(c.repairs, 1);
