@@ -106,6 +106,17 @@ const MIN_MAX_ROWS: [(&[f64], f64); 6] = [
     (&[0.0, 0.0, -1.0, 0.0], 0.0),
 ];
 
+/// The min-max LP of [`MIN_MAX_ROWS`] with x0 + x1 = 1 (columns x0 x1 x2
+/// t): t = 0.5 at x0 = x1 = 0.5, x2 anywhere in [0, 0.5].
+fn min_max_with_free_x2() -> StageProblem {
+    problem(
+        &[0.0; 4],
+        &[0.0, 0.0, 0.0, 1.0],
+        &[(&[1.0, 1.0, 0.0, 0.0], 1.0)],
+        &MIN_MAX_ROWS,
+    )
+}
+
 /// min max(x0, x1, x2) with x0 + x1 = 1 and x2 free in [0, t]: t = 0.5 and
 /// x2 anywhere in [0, 0.5], a degenerate LP. From the wrong vertex
 /// x0 = x2 = t = 1, x1 = 0 (its multiplier on x1 >= 0 is -1) the solver
@@ -113,13 +124,7 @@ const MIN_MAX_ROWS: [(&[f64], f64); 6] = [
 /// certifies the optimum 0.5.
 #[test]
 fn degenerate_min_max_lp_is_certified_after_pivots() {
-    // Columns x0 x1 x2 t.
-    let p = problem(
-        &[0.0; 4],
-        &[0.0, 0.0, 0.0, 1.0],
-        &[(&[1.0, 1.0, 0.0, 0.0], 1.0)],
-        &MIN_MAX_ROWS,
-    );
+    let p = min_max_with_free_x2();
     let g = guess(&p, &[0, 2, 4], vec![1.0, 0.0, 1.0, 1.0]);
     match fast::solve(&p, &g, 0) {
         Err(Rejected::Certificate(c)) => assert!(c.dual_sign > 1.0, "{c:?}"),
@@ -448,12 +453,7 @@ fn clarabel_answer(prob: &StageProblem) -> (Vec<f64>, Vec<f64>, Vec<f64>, f64) {
 /// inside the face.
 #[test]
 fn a_clarabel_answer_is_walked_to_a_vertex_of_its_face() {
-    let p = problem(
-        &[0.0; 4],
-        &[0.0, 0.0, 0.0, 1.0],
-        &[(&[1.0, 1.0, 0.0, 0.0], 1.0)],
-        &MIN_MAX_ROWS,
-    );
+    let p = min_max_with_free_x2();
     let (x, s, z, _) = clarabel_answer(&p);
     assert!(x[2] > 1e-3 && x[2] < 0.5 - 1e-3, "inside the face: {x:?}");
     let g = fast::from_interior(&p, &x, &s, &z, fast::VERTEX_TRIES);
