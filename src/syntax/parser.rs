@@ -101,8 +101,21 @@ fn is_punct(r: Rule) -> bool {
     )
 }
 
+/// Whether `r` is a keyword rule (`kw_*`), looked up in a table made once
+/// from the rules' names, not by formatting the name at every pair.
 fn is_kw(r: Rule) -> bool {
-    format!("{r:?}").starts_with("kw_")
+    static KW: std::sync::OnceLock<Vec<bool>> = std::sync::OnceLock::new();
+    let table = KW.get_or_init(|| {
+        let all = Rule::all_rules();
+        let mut t = vec![false; all.iter().map(|&r| r as usize + 1).max().unwrap_or(0)];
+        for &r in all {
+            if let Some(e) = t.get_mut(r as usize) {
+                *e = format!("{r:?}").starts_with("kw_");
+            }
+        }
+        t
+    });
+    table.get(r as usize).copied().unwrap_or(false)
 }
 
 /// The meaningful children of a pair: no punctuation, no keywords.
