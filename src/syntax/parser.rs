@@ -18,6 +18,9 @@ type R<T> = Result<T, Diagnostic>;
 
 struct Walker {
     file: FileId,
+    /// Where the text walked starts in the file (a piece of it, see
+    /// [`pieces`]): pest's positions are the piece's.
+    offset: usize,
     /// Levels of the expression being walked (see [`MAX_DEPTH`]).
     depth: std::cell::Cell<usize>,
 }
@@ -130,8 +133,8 @@ impl Walker {
         let s = p.as_span();
         // A rule that ends in an optional or repeated part keeps the blanks
         // pest skipped before trying it; a span ends at its last token.
-        let end = s.start() + s.as_str().trim_end().len();
-        Span::new(self.file, s.start(), end)
+        let start = self.offset + s.start();
+        Span::new(self.file, start, start + s.as_str().trim_end().len())
     }
 
     fn bug(&self, p: &P<'_>, what: &str) -> Diagnostic {
@@ -1372,10 +1375,150 @@ pub fn parse(file: FileId, text: &str) -> Result<File, Diagnostic> {
     if let Some(d) = bracket_too_deep(file, text) {
         return Err(d);
     }
+    match by_pieces(file, text, PIECE_BYTES) {
+        Some(f) => Ok(f),
+        None => parse_whole(file, text),
+    }
+}
+
+/// The words that begin a top-level item (the grammar's `item`).
+const ITEM_WORDS: [&str; 18] = [
+    "param", "const", "gravity", "link", "merge", "muscle", "ligament", "actuator", "couple",
+    "joint", "load", "bound", "group", "stage", "study", "test", "import", "mirror",
+];
+
+/// A piece holds whole items of at least this many bytes (the last one
+/// may be shorter), so that pest's per-call work is spread over many items.
+const PIECE_BYTES: usize = 4096;
+
+/// Pieces of this many or more are parsed on several threads.
+const PARALLEL_PIECES: usize = 8;
+
+/// Where the text may be cut between top-level items: the start of every
+/// line whose first word is an item's keyword, outside brackets, comments
+/// and strings. Every item ends in a bracket, an expression, a unit, a
+/// name or a range, none of which a line starting with such a word can
+/// continue, so the items of the pieces are the whole text's. A cut that
+/// is wrong anyway (a name spelt as a keyword at the start of a line
+/// inside an expression) leaves a piece that does not parse, and then the
+/// whole text is parsed at once ([`by_pieces`]).
+fn item_cuts(text: &str) -> Vec<usize> {
+    let bytes = text.as_bytes();
+    let ident = |c: u8| c.is_ascii_alphanumeric() || c == b'_';
+    let (mut cuts, mut depth, mut line_start, mut i) = (Vec::new(), 0usize, true, 0usize);
+    while let Some(&b) = bytes.get(i) {
+        match b {
+            b'\n' | b'\r' => line_start = true,
+            b' ' | b'\t' => {}
+            b'/' if bytes.get(i + 1) == Some(&b'/') => {
+                while bytes.get(i).is_some_and(|c| *c != b'\n' && *c != b'\r') {
+                    i += 1;
+                }
+                continue;
+            }
+            b'/' if bytes.get(i + 1) == Some(&b'*') => {
+                i += 2;
+                while bytes.get(i).is_some()
+                    && !bytes.get(i..).is_some_and(|r| r.starts_with(b"*/"))
+                {
+                    i += 1;
+                }
+                i += 2;
+                line_start = false;
+                continue;
+            }
+            b'"' => {
+                line_start = false;
+                i += 1;
+                while bytes.get(i).is_some_and(|c| *c != b'"' && *c != b'\n') {
+                    i += 1;
+                }
+            }
+            b'(' | b'[' | b'{' => {
+                depth += 1;
+                line_start = false;
+            }
+            b')' | b']' | b'}' => {
+                depth = depth.saturating_sub(1);
+                line_start = false;
+            }
+            c if ident(c) => {
+                let end = bytes
+                    .get(i..)
+                    .and_then(|r| r.iter().position(|c| !ident(*c)))
+                    .map_or(bytes.len(), |n| i + n);
+                let word = text.get(i..end).unwrap_or("");
+                if line_start && depth == 0 && ITEM_WORDS.contains(&word) {
+                    cuts.push(i);
+                }
+                line_start = false;
+                i = end;
+                continue;
+            }
+            _ => line_start = false,
+        }
+        i += 1;
+    }
+    cuts
+}
+
+/// The text's items parsed piece by piece ([`item_cuts`], pieces of at
+/// least `piece_bytes`), on several threads when there are many pieces:
+/// pest then holds one piece's tokens at a time instead of the whole
+/// file's, which keeps a model of 10,000 muscles as fast per item as one
+/// of 100. `None` when there is one piece, or when a piece does not parse
+/// or walk: the whole text is then parsed at once, for the same answer
+/// or the same diagnostic as before the cut.
+fn by_pieces(file: FileId, text: &str, piece_bytes: usize) -> Option<File> {
+    if text.len() < 2 * piece_bytes {
+        return None;
+    }
+    let mut bounds = vec![0usize];
+    for c in item_cuts(text) {
+        if c >= bounds.last().copied().unwrap_or(0) + piece_bytes {
+            bounds.push(c);
+        }
+    }
+    bounds.push(text.len());
+    let pieces: Vec<(usize, &str)> = bounds
+        .windows(2)
+        .filter_map(|w| match w {
+            [a, b] => Some((*a, text.get(*a..*b)?)),
+            _ => None,
+        })
+        .collect();
+    if pieces.len() < 2 {
+        return None;
+    }
+    let one = |&(offset, piece): &(usize, &str)| -> Option<Vec<Item>> {
+        let top = PelvParser::parse(Rule::file, piece).ok()?.next()?;
+        let w = Walker {
+            file,
+            offset,
+            depth: std::cell::Cell::new(0),
+        };
+        w.file(top).ok().map(|f| f.items)
+    };
+    let parsed: Vec<Option<Vec<Item>>> = if pieces.len() >= PARALLEL_PIECES {
+        use rayon::prelude::*;
+        pieces.par_iter().map(one).collect()
+    } else {
+        pieces.iter().map(one).collect()
+    };
+    let mut items = Vec::new();
+    for p in parsed {
+        items.extend(p?);
+    }
+    Some(File { items })
+}
+
+/// The whole text in one call of pest.
+fn parse_whole(file: FileId, text: &str) -> Result<File, Diagnostic> {
     match PelvParser::parse(Rule::file, text) {
         Ok(mut pairs) => {
             let w = Walker {
                 file,
+                offset: 0,
                 depth: std::cell::Cell::new(0),
             };
             let top = pairs
@@ -1444,5 +1587,65 @@ pub fn parse(file: FileId, text: &str) -> Result<File, Diagnostic> {
                 None => d,
             })
         }
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::indexing_slicing)]
+mod tests {
+    use super::*;
+
+    /// Every `.pelv` file under `dir`, recursively.
+    fn pelv_files(dir: &std::path::Path, out: &mut Vec<std::path::PathBuf>) {
+        for e in std::fs::read_dir(dir).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                pelv_files(&p, out);
+            } else if p.extension().is_some_and(|x| x == "pelv") {
+                out.push(p);
+            }
+        }
+    }
+
+    /// Cut before every item (pieces of one byte or more), every shipped
+    /// and test model parses to the same items, with the same spans, as
+    /// the whole text at once; where the whole text has a syntax error, so
+    /// does some piece, and the error is the whole text's.
+    #[test]
+    fn pieces_parse_to_the_whole_texts_items() {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let mut files = Vec::new();
+        for d in ["lib-models", "examples", "tests"] {
+            pelv_files(&root.join(d), &mut files);
+        }
+        assert!(files.len() > 100, "{} files", files.len());
+        let (mut cut, mut errors) = (0, 0);
+        for f in &files {
+            let text = std::fs::read_to_string(f).unwrap();
+            let whole = parse_whole(0, &text);
+            let pieces = by_pieces(0, &text, 1);
+            match (&whole, &pieces) {
+                (Ok(w), Some(p)) => {
+                    assert_eq!(w, p, "{}", f.display());
+                    cut += 1;
+                }
+                (Ok(w), None) => assert!(w.items.len() < 2, "{} was not cut", f.display()),
+                (Err(_), Some(_)) => panic!("{}: pieces parsed a text with an error", f.display()),
+                (Err(_), None) => errors += 1,
+            }
+            assert_eq!(
+                parse(0, &text).map_err(|d| d.code),
+                whole.map_err(|d| d.code)
+            );
+        }
+        assert!(cut > 100 && errors > 10, "cut {cut}, errors {errors}");
+    }
+
+    #[test]
+    fn cuts_fall_only_at_items_that_start_a_line_outside_brackets() {
+        let text = "param a = 1 deg\n  // muscle in a comment\n/* link\nlink */ link l {\n  muscle x\n}\r  joint j between a and b at l\n\"\nstudy\" test t {}\nmuscles m\n";
+        let cuts = item_cuts(text);
+        let words: Vec<&str> = cuts.iter().map(|&c| &text[c..c + 5]).collect();
+        assert_eq!(words, ["param", "joint"], "{cuts:?}");
     }
 }
