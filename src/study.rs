@@ -327,9 +327,15 @@ pub fn run_postures(
     // RAYON_NUM_THREADS); the length is long enough that reuse pays.
     let chunk = CHUNK;
     type Chunk = (Vec<Result<Solution, Failure>>, [usize; 4]);
-    let results: Vec<Chunk> = ps
-        .par_chunks(chunk)
-        .map(|c| {
+    // Chunks are handed out in order to whichever thread is free (a
+    // shared queue, `par_bridge`), not split in halves up front: chunks
+    // differ in cost (a region of a sweep with more active-set changes),
+    // and with halves one thread could be left with the dearer ones.
+    let mut results: Vec<(usize, Chunk)> = ps
+        .chunks(chunk)
+        .enumerate()
+        .par_bridge()
+        .map(|(k, c)| {
             let mut solvers = Solvers {
                 max_iter,
                 brief: true,
@@ -357,9 +363,10 @@ pub fn run_postures(
                 solvers.certified,
                 solvers.fallbacks,
             ];
-            (out, counts)
+            (k, (out, counts))
         })
         .collect();
+    results.sort_by_key(|r| r.0);
     let mut run = StudyRun {
         solutions: Vec::with_capacity(ps.len()),
         rebuilds: 0,
@@ -367,7 +374,7 @@ pub fn run_postures(
         certified: 0,
         fallbacks: 0,
     };
-    for (v, [r, u, c, f]) in results {
+    for (_, (v, [r, u, c, f])) in results {
         run.solutions.extend(v);
         run.rebuilds += r;
         run.updates += u;
