@@ -46,45 +46,104 @@ fn too_deep(span: Span, what: &str) -> Diagnostic {
 /// outside comments and strings. Checked before pest runs, since pest's
 /// parser recurses once per bracket.
 fn bracket_too_deep(file: FileId, text: &str) -> Option<Diagnostic> {
-    let bytes = text.as_bytes();
     let mut depth = 0usize;
-    let mut i = 0usize;
-    while let Some(&b) = bytes.get(i) {
-        match b {
-            b'/' if bytes.get(i + 1) == Some(&b'/') => {
-                while bytes.get(i).is_some_and(|c| *c != b'\n' && *c != b'\r') {
-                    i += 1;
-                }
-                continue;
-            }
-            b'/' if bytes.get(i + 1) == Some(&b'*') => {
-                i += 2;
-                while bytes.get(i).is_some()
-                    && !bytes.get(i..).is_some_and(|r| r.starts_with(b"*/"))
-                {
-                    i += 1;
-                }
-                i += 2;
-                continue;
-            }
-            b'"' => {
-                i += 1;
-                while bytes.get(i).is_some_and(|c| *c != b'"' && *c != b'\n') {
-                    i += 1;
-                }
-            }
-            b'(' | b'[' | b'{' => {
+    for (i, l) in Lexemes::new(text) {
+        match l {
+            Lexeme::Open => {
                 depth += 1;
                 if depth > MAX_DEPTH {
                     return Some(too_deep(Span::new(file, i, i + 1), "brackets"));
                 }
             }
-            b')' | b']' | b'}' => depth = depth.saturating_sub(1),
-            _ => {}
+            Lexeme::Close => depth = depth.saturating_sub(1),
+            Lexeme::LineEnd | Lexeme::Word(_) | Lexeme::Other => {}
         }
-        i += 1;
     }
     None
+}
+
+/// What the coarse scan of a text ([`Lexemes`]) sees: brackets, line ends,
+/// words (their end) and any other character, outside comments and
+/// strings, blanks left out. Enough to count brackets and find the lines
+/// that start with a keyword before pest runs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Lexeme {
+    Open,
+    Close,
+    LineEnd,
+    Word(usize),
+    Other,
+}
+
+/// The [`Lexeme`]s of a text with their byte positions. Comments and
+/// strings are skipped as the grammar reads them: `//` to a line feed or
+/// carriage return, `/*` to `*/`, a string to its quote or the line's end.
+struct Lexemes<'a> {
+    bytes: &'a [u8],
+    i: usize,
+}
+
+impl<'a> Lexemes<'a> {
+    fn new(text: &'a str) -> Lexemes<'a> {
+        Lexemes {
+            bytes: text.as_bytes(),
+            i: 0,
+        }
+    }
+
+    /// The first position at or after `from` where `stop` holds (the end
+    /// of the text if nowhere).
+    fn seek(&self, from: usize, stop: impl Fn(&[u8]) -> bool) -> usize {
+        (from..self.bytes.len())
+            .find(|&k| self.bytes.get(k..).is_some_and(&stop))
+            .unwrap_or(self.bytes.len())
+    }
+}
+
+impl Iterator for Lexemes<'_> {
+    type Item = (usize, Lexeme);
+
+    fn next(&mut self) -> Option<(usize, Lexeme)> {
+        let word = |c: &u8| c.is_ascii_alphanumeric() || *c == b'_';
+        loop {
+            let i = self.i;
+            let b = *self.bytes.get(i)?;
+            let next = self.bytes.get(i + 1).copied();
+            self.i = i + 1;
+            let l = match b {
+                b' ' | b'\t' => continue,
+                b'\n' | b'\r' => Lexeme::LineEnd,
+                b'/' if next == Some(b'/') => {
+                    self.i =
+                        self.seek(i, |r| r.first().is_some_and(|c| *c == b'\n' || *c == b'\r'));
+                    continue;
+                }
+                b'/' if next == Some(b'*') => {
+                    self.i = (self.seek(i + 2, |r| r.starts_with(b"*/")) + 2).min(self.bytes.len());
+                    continue;
+                }
+                b'"' => {
+                    let end = self.seek(i + 1, |r| {
+                        r.first().is_some_and(|c| *c == b'"' || *c == b'\n')
+                    });
+                    self.i = if self.bytes.get(end) == Some(&b'"') {
+                        end + 1
+                    } else {
+                        end
+                    };
+                    Lexeme::Other
+                }
+                b'(' | b'[' | b'{' => Lexeme::Open,
+                b')' | b']' | b'}' => Lexeme::Close,
+                c if word(&c) => {
+                    self.i = self.seek(i, |r| r.first().is_some_and(|c| !word(c)));
+                    Lexeme::Word(self.i)
+                }
+                _ => Lexeme::Other,
+            };
+            return Some((i, l));
+        }
+    }
 }
 
 fn is_punct(r: Rule) -> bool {
@@ -1403,61 +1462,24 @@ const PARALLEL_PIECES: usize = 8;
 /// inside an expression) leaves a piece that does not parse, and then the
 /// whole text is parsed at once ([`by_pieces`]).
 fn item_cuts(text: &str) -> Vec<usize> {
-    let bytes = text.as_bytes();
-    let ident = |c: u8| c.is_ascii_alphanumeric() || c == b'_';
-    let (mut cuts, mut depth, mut line_start, mut i) = (Vec::new(), 0usize, true, 0usize);
-    while let Some(&b) = bytes.get(i) {
-        match b {
-            b'\n' | b'\r' => line_start = true,
-            b' ' | b'\t' => {}
-            b'/' if bytes.get(i + 1) == Some(&b'/') => {
-                while bytes.get(i).is_some_and(|c| *c != b'\n' && *c != b'\r') {
-                    i += 1;
-                }
+    let (mut cuts, mut depth, mut line_start) = (Vec::new(), 0usize, true);
+    for (i, l) in Lexemes::new(text) {
+        match l {
+            Lexeme::LineEnd => {
+                line_start = true;
                 continue;
             }
-            b'/' if bytes.get(i + 1) == Some(&b'*') => {
-                i += 2;
-                while bytes.get(i).is_some()
-                    && !bytes.get(i..).is_some_and(|r| r.starts_with(b"*/"))
-                {
-                    i += 1;
-                }
-                i += 2;
-                line_start = false;
-                continue;
-            }
-            b'"' => {
-                line_start = false;
-                i += 1;
-                while bytes.get(i).is_some_and(|c| *c != b'"' && *c != b'\n') {
-                    i += 1;
-                }
-            }
-            b'(' | b'[' | b'{' => {
-                depth += 1;
-                line_start = false;
-            }
-            b')' | b']' | b'}' => {
-                depth = depth.saturating_sub(1);
-                line_start = false;
-            }
-            c if ident(c) => {
-                let end = bytes
-                    .get(i..)
-                    .and_then(|r| r.iter().position(|c| !ident(*c)))
-                    .map_or(bytes.len(), |n| i + n);
-                let word = text.get(i..end).unwrap_or("");
-                if line_start && depth == 0 && ITEM_WORDS.contains(&word) {
+            Lexeme::Open => depth += 1,
+            Lexeme::Close => depth = depth.saturating_sub(1),
+            Lexeme::Word(end) => {
+                let w = text.get(i..end).unwrap_or("");
+                if line_start && depth == 0 && ITEM_WORDS.contains(&w) {
                     cuts.push(i);
                 }
-                line_start = false;
-                i = end;
-                continue;
             }
-            _ => line_start = false,
+            Lexeme::Other => {}
         }
-        i += 1;
+        line_start = false;
     }
     cuts
 }
@@ -1643,9 +1665,14 @@ mod tests {
 
     #[test]
     fn cuts_fall_only_at_items_that_start_a_line_outside_brackets() {
-        let text = "param a = 1 deg\n  // muscle in a comment\n/* link\nlink */ link l {\n  muscle x\n}\r  joint j between a and b at l\n\"\nstudy\" test t {}\nmuscles m\n";
+        // Cut: `param`, `link` after a comment that starts its line,
+        // `joint` after a carriage return, and `study` on the line after a
+        // string the line's end closes. Not cut: words in comments and in
+        // a string, `muscle` inside braces, `test` after another word,
+        // `muscles` (a longer word).
+        let text = "param a = 1 deg\n  // muscle in a comment\n/* link\nlink */ link l {\n  muscle x\n}\r  joint j between a and b at l\n\"load\nstudy\" test t {}\nmuscles m\n";
         let cuts = item_cuts(text);
         let words: Vec<&str> = cuts.iter().map(|&c| &text[c..c + 5]).collect();
-        assert_eq!(words, ["param", "joint"], "{cuts:?}");
+        assert_eq!(words, ["param", "link ", "joint", "study"], "{cuts:?}");
     }
 }
