@@ -518,39 +518,36 @@ pub fn push_csv_num(out: &mut String, x: f64) {
 
 /// The 15 significant digits of `a > 0` rounded half to even, as
 /// `{:.14e}` gives them, and the decimal exponent of the first. Between
-/// 1e-8 and 1e15 they are found exactly with integers: `a = m·2^k`, so
-/// `a·10^(14-e) = m·10^(14-e) / 2^-k`, a quotient whose remainder decides
-/// the rounding (`10^22` is the largest power of ten that fits with `m`
-/// in 128 bits). Elsewhere they are read from `{:.14e}`.
+/// 1e-300 and 1e15 they are found exactly with integers: `a = m·2^k`, so
+/// `a·10^(14-e) = m·5^(14-e)·2^(14-e+k)`, whose integer part is the 15
+/// digits and whose fraction decides the rounding ([`scaled`]). The
+/// exponent `e` is first estimated from the binary one (`log10 2 ≈
+/// 78913 / 2^18`, at most one off) and corrected by the digits' count.
+/// Elsewhere they are read from `{:.14e}`.
 fn digits15(a: f64) -> Option<([u8; 15], i32)> {
     use std::fmt::Write;
     const LOW: u64 = 100_000_000_000_000; // 10^14
-    if (1e-8..1e15).contains(&a) {
+    if (1e-300..1e15).contains(&a) {
         let bits = a.to_bits();
-        let m = u128::from((bits & ((1u64 << 52) - 1)) | (1u64 << 52));
-        let shift = 1075 - i32::try_from((bits >> 52) & 0x7ff).ok()?;
-        // a < 1e15 < 2^50, so shift >= 3; a >= 1e-8, so shift <= 80.
-        let mut e = a.log10().floor() as i32;
+        let m = (bits & ((1u64 << 52) - 1)) | (1u64 << 52);
+        // a = m·2^k2 with m in [2^52, 2^53), so floor(log2 a) = k2 + 52.
+        let k2 = i32::try_from((bits >> 52) & 0x7ff).ok()? - 1075;
+        let mut e = ((k2 + 52) * 78913).div_euclid(1 << 18);
         for _ in 0..3 {
-            let k = u32::try_from(14 - e).ok().filter(|k| *k <= 22)?;
-            let prod = m.checked_mul(10u128.pow(k))?;
-            let sh = u32::try_from(shift)
-                .ok()
-                .filter(|s| (1..=126).contains(s))?;
-            let (floor, r) = (prod >> sh, prod & ((1u128 << sh) - 1));
-            // The exponent is right when the truncated quotient has 15
-            // digits (log10 can be one off next to a power of ten).
-            if floor < u128::from(LOW) {
+            let k = u32::try_from(14 - e).ok()?;
+            let (floor, frac) = scaled(m, k, k2)?;
+            // The exponent is right when the integer part has 15 digits.
+            if floor < LOW {
                 e -= 1;
                 continue;
             }
-            if floor >= u128::from(10 * LOW) {
+            if floor >= 10 * LOW {
                 e += 1;
                 continue;
             }
-            let half = 1u128 << (sh - 1);
-            let up = r > half || (r == half && floor % 2 == 1);
-            let q = u64::try_from(floor).ok()? + u64::from(up);
+            let up = frac == std::cmp::Ordering::Greater
+                || (frac == std::cmp::Ordering::Equal && floor % 2 == 1);
+            let q = floor + u64::from(up);
             if q == 10 * LOW {
                 // 9.99...95 rounds up to the next power of ten.
                 return Some((*b"100000000000000", e + 1));
@@ -583,6 +580,73 @@ fn digits15(a: f64) -> Option<([u8; 15], i32)> {
         nd += 1;
     }
     (nd == 15).then_some((d, exp))
+}
+
+/// `m·10^k·2^k2` exactly: its integer part (`None` past 64 bits) and how
+/// its fraction compares with one half. `m·5^k` is formed in 64-bit limbs
+/// (13 hold `5^315·2^53`, the most a number above 1e-300 needs) and
+/// shifted by `k + k2` bits.
+fn scaled(m: u64, k: u32, k2: i32) -> Option<(u64, std::cmp::Ordering)> {
+    use std::cmp::Ordering;
+    const LIMBS: usize = 14;
+    let mut limbs = [0u64; LIMBS];
+    *limbs.get_mut(0)? = m;
+    let mut len = 1;
+    let mut left = k;
+    while left > 0 {
+        // 5^27 is the largest power of five below 2^64.
+        let step = left.min(27);
+        let f = u128::from(5u64.pow(step));
+        let mut carry = 0u128;
+        for l in limbs.iter_mut().take(len) {
+            let v = u128::from(*l) * f + carry;
+            *l = v as u64;
+            carry = v >> 64;
+        }
+        if carry != 0 {
+            *limbs.get_mut(len)? = carry as u64;
+            len += 1;
+        }
+        left -= step;
+    }
+    let limb = |i: usize| limbs.get(i).copied().unwrap_or(0);
+    let s = i64::from(k) + i64::from(k2);
+    if s >= 0 {
+        // An integer: it must fit in 64 bits after the shift.
+        let s = u32::try_from(s).ok().filter(|s| *s < 64)?;
+        let v = limb(0);
+        return (len == 1 && v.leading_zeros() >= s).then_some((v << s, Ordering::Less));
+    }
+    let sh = usize::try_from(-s).ok()?;
+    let (word, bit) = (sh / 64, sh % 64);
+    if word >= LIMBS {
+        return Some((0, Ordering::Less));
+    }
+    // The integer part: the bits from `sh` up, in one limb or two.
+    let floor = if bit == 0 {
+        limb(word)
+    } else {
+        (limb(word) >> bit) | (limb(word + 1) << (64 - bit))
+    };
+    let higher = if bit == 0 {
+        (word + 1..LIMBS).any(|i| limb(i) != 0)
+    } else {
+        limb(word + 1) >> bit != 0 || (word + 2..LIMBS).any(|i| limb(i) != 0)
+    };
+    if higher {
+        return None;
+    }
+    // The fraction against one half: the bit just below `sh`, then any
+    // bit below that.
+    let (hw, hb) = ((sh - 1) / 64, (sh - 1) % 64);
+    let half = (limb(hw) >> hb) & 1 == 1;
+    let below = limb(hw) & ((1u64 << hb) - 1) != 0 || (0..hw).any(|i| limb(i) != 0);
+    let frac = match (half, below) {
+        (false, _) => Ordering::Less,
+        (true, false) => Ordering::Equal,
+        (true, true) => Ordering::Greater,
+    };
+    Some((floor, frac))
 }
 
 /// A stack buffer for one number's text.
