@@ -215,16 +215,28 @@ fn nesting_at_the_limit_works_and_past_it_is_e0002() {
         ("a flat sum", Box::new(|n| vec!["1"; n].join(" + "))),
         ("powers", Box::new(|n| vec!["1"; n].join("^"))),
     ];
-    for (what, make) in &cases {
-        let ok = s.file("ok.pelv", &format!("const x = {}{stage}", make(max)));
-        let o = pelv(&["check", &ok]);
-        assert_eq!(o.code, 0, "{what} at the limit: {}", o.stderr);
-        for n in [max + 1, 11_000] {
-            let deep = s.file("deep.pelv", &format!("const x = {}{stage}", make(n)));
-            let o = pelv(&["check", &deep]);
-            assert_eq!(o.code, 1, "{what} of {n}: {}", o.stderr);
-            assert_eq!(codes(&o.stderr), ["E0002"], "{what} of {n}: {}", o.stderr);
-            assert!(o.stderr.contains("deep.pelv:1:"), "{what}: {}", o.stderr);
+    // Alone, and after 2,500 other items: a text that long is parsed in
+    // pieces on several threads (syntax::parser::parse_pool), whose
+    // stacks must hold the limit too (an unoptimised build's did not).
+    for pad in [0usize, 2_500] {
+        let before: String = (0..pad).map(|i| format!("const pad{i} = {i}\n")).collect();
+        let line = pad + 1;
+        for (what, make) in &cases {
+            let ok = s.file(
+                "ok.pelv",
+                &format!("{before}const x = {}{stage}", make(max)),
+            );
+            let o = pelv(&["check", &ok]);
+            assert_eq!(o.code, 0, "{what} at the limit after {pad}: {}", o.stderr);
+            for n in [max + 1, 11_000] {
+                let text = format!("{before}const x = {}{stage}", make(n));
+                let deep = s.file("deep.pelv", &text);
+                let o = pelv(&["check", &deep]);
+                assert_eq!(o.code, 1, "{what} of {n} after {pad}: {}", o.stderr);
+                assert_eq!(codes(&o.stderr), ["E0002"], "{what} of {n}: {}", o.stderr);
+                let at = format!("deep.pelv:{line}:");
+                assert!(o.stderr.contains(&at), "{what} after {pad}: {}", o.stderr);
+            }
         }
     }
 }

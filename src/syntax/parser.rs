@@ -1450,7 +1450,8 @@ const ITEM_WORDS: [&str; 18] = [
 /// may be shorter), so that pest's per-call work is spread over many items.
 const PIECE_BYTES: usize = 4096;
 
-/// Pieces of this many or more are parsed on several threads.
+/// Pieces of this many or more are parsed on several threads
+/// ([`parse_pool`]).
 const PARALLEL_PIECES: usize = 8;
 
 /// Where the text may be cut between top-level items: the start of every
@@ -1521,17 +1522,37 @@ fn by_pieces(file: FileId, text: &str, piece_bytes: usize) -> Option<File> {
         };
         w.file(top).ok().map(|f| f.items)
     };
-    let parsed: Vec<Option<Vec<Item>>> = if pieces.len() >= PARALLEL_PIECES {
-        use rayon::prelude::*;
-        pieces.par_iter().map(one).collect()
-    } else {
-        pieces.iter().map(one).collect()
+    let pool = (pieces.len() >= PARALLEL_PIECES).then(parse_pool).flatten();
+    let parsed: Vec<Option<Vec<Item>>> = match pool {
+        Some(pool) => {
+            use rayon::prelude::*;
+            pool.install(|| pieces.par_iter().map(one).collect())
+        }
+        None => pieces.iter().map(one).collect(),
     };
     let mut items = Vec::new();
     for p in parsed {
         items.extend(p?);
     }
     Some(File { items })
+}
+
+/// The threads that parse pieces: pest and the walker recurse once per
+/// level of a piece (up to [`MAX_DEPTH`]), which an unoptimised build
+/// does in frames too large for a worker's usual stack (2 MiB), so these
+/// threads have the stack of a program's main thread and more (64 MiB,
+/// reserved, not used). `None` if the threads cannot be made: the pieces
+/// are then parsed on the calling thread.
+fn parse_pool() -> Option<&'static rayon::ThreadPool> {
+    static POOL: std::sync::OnceLock<Option<rayon::ThreadPool>> = std::sync::OnceLock::new();
+    POOL.get_or_init(|| {
+        rayon::ThreadPoolBuilder::new()
+            .stack_size(64 << 20)
+            .thread_name(|i| format!("pelv-parse-{i}"))
+            .build()
+            .ok()
+    })
+    .as_ref()
 }
 
 /// The whole text in one call of pest.
@@ -1635,6 +1656,17 @@ mod tests {
     /// does some piece, and the error is the whole text's.
     #[test]
     fn pieces_parse_to_the_whole_texts_items() {
+        // Some test models nest 256 levels, which pest walks recursively:
+        // an unoptimised build needs more than a test thread's stack.
+        std::thread::Builder::new()
+            .stack_size(64 << 20)
+            .spawn(pieces_and_whole)
+            .unwrap()
+            .join()
+            .unwrap();
+    }
+
+    fn pieces_and_whole() {
         let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
         let mut files = Vec::new();
         for d in ["lib-models", "examples", "tests"] {
