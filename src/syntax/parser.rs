@@ -42,26 +42,6 @@ fn too_deep(span: Span, what: &str) -> Diagnostic {
     .with_help("split it, e.g. into consts that name its parts")
 }
 
-/// The first bracket `(`, `[` or `{` that opens level `MAX_DEPTH + 1`,
-/// outside comments and strings. Checked before pest runs, since pest's
-/// parser recurses once per bracket.
-fn bracket_too_deep(file: FileId, text: &str) -> Option<Diagnostic> {
-    let mut depth = 0usize;
-    for (i, l) in Lexemes::new(text) {
-        match l {
-            Lexeme::Open => {
-                depth += 1;
-                if depth > MAX_DEPTH {
-                    return Some(too_deep(Span::new(file, i, i + 1), "brackets"));
-                }
-            }
-            Lexeme::Close => depth = depth.saturating_sub(1),
-            Lexeme::LineEnd | Lexeme::Word(_) | Lexeme::Other => {}
-        }
-    }
-    None
-}
-
 /// What the coarse scan of a text ([`Lexemes`]) sees: brackets, line ends,
 /// words (their end) and any other character, outside comments and
 /// strings, blanks left out. Enough to count brackets and find the lines
@@ -1431,10 +1411,8 @@ fn keywords_expected(positives: &[Rule]) -> Vec<&'static str> {
 /// Parses one file. A syntax error stops the file: the diagnostic names
 /// what was expected at the furthest point pest reached.
 pub fn parse(file: FileId, text: &str) -> Result<File, Diagnostic> {
-    if let Some(d) = bracket_too_deep(file, text) {
-        return Err(d);
-    }
-    match by_pieces(file, text, PIECE_BYTES) {
+    let cuts = item_cuts(file, text)?;
+    match by_pieces(file, text, &cuts, PIECE_BYTES) {
         Some(f) => Ok(f),
         None => parse_whole(file, text),
     }
@@ -1462,7 +1440,11 @@ const PARALLEL_PIECES: usize = 8;
 /// is wrong anyway (a name spelt as a keyword at the start of a line
 /// inside an expression) leaves a piece that does not parse, and then the
 /// whole text is parsed at once ([`by_pieces`]).
-fn item_cuts(text: &str) -> Vec<usize> {
+///
+/// The same scan counts brackets: the first `(`, `[` or `{` that opens
+/// level `MAX_DEPTH + 1` is E0002, found before pest runs, since pest's
+/// parser recurses once per bracket.
+fn item_cuts(file: FileId, text: &str) -> Result<Vec<usize>, Diagnostic> {
     let (mut cuts, mut depth, mut line_start) = (Vec::new(), 0usize, true);
     for (i, l) in Lexemes::new(text) {
         match l {
@@ -1470,7 +1452,12 @@ fn item_cuts(text: &str) -> Vec<usize> {
                 line_start = true;
                 continue;
             }
-            Lexeme::Open => depth += 1,
+            Lexeme::Open => {
+                depth += 1;
+                if depth > MAX_DEPTH {
+                    return Err(too_deep(Span::new(file, i, i + 1), "brackets"));
+                }
+            }
             Lexeme::Close => depth = depth.saturating_sub(1),
             Lexeme::Word(end) => {
                 let w = text.get(i..end).unwrap_or("");
@@ -1482,22 +1469,22 @@ fn item_cuts(text: &str) -> Vec<usize> {
         }
         line_start = false;
     }
-    cuts
+    Ok(cuts)
 }
 
-/// The text's items parsed piece by piece ([`item_cuts`], pieces of at
-/// least `piece_bytes`), on several threads when there are many pieces:
+/// The text's items parsed piece by piece (at `cuts`, [`item_cuts`],
+/// pieces of at least `piece_bytes`), on several threads when there are many pieces:
 /// pest then holds one piece's tokens at a time instead of the whole
 /// file's, which keeps a model of 10,000 muscles as fast per item as one
 /// of 100. `None` when there is one piece, or when a piece does not parse
 /// or walk: the whole text is then parsed at once, for the same answer
 /// or the same diagnostic as before the cut.
-fn by_pieces(file: FileId, text: &str, piece_bytes: usize) -> Option<File> {
+fn by_pieces(file: FileId, text: &str, cuts: &[usize], piece_bytes: usize) -> Option<File> {
     if text.len() < 2 * piece_bytes {
         return None;
     }
     let mut bounds = vec![0usize];
-    for c in item_cuts(text) {
+    for &c in cuts {
         if c >= bounds.last().copied().unwrap_or(0) + piece_bytes {
             bounds.push(c);
         }
@@ -1677,7 +1664,9 @@ mod tests {
         for f in &files {
             let text = std::fs::read_to_string(f).unwrap();
             let whole = parse_whole(0, &text);
-            let pieces = by_pieces(0, &text, 1);
+            let pieces = item_cuts(0, &text)
+                .ok()
+                .and_then(|cuts| by_pieces(0, &text, &cuts, 1));
             match (&whole, &pieces) {
                 (Ok(w), Some(p)) => {
                     assert_eq!(w, p, "{}", f.display());
@@ -1703,7 +1692,7 @@ mod tests {
         // a string, `muscle` inside braces, `test` after another word,
         // `muscles` (a longer word).
         let text = "param a = 1 deg\n  // muscle in a comment\n/* link\nlink */ link l {\n  muscle x\n}\r  joint j between a and b at l\n\"load\nstudy\" test t {}\nmuscles m\n";
-        let cuts = item_cuts(text);
+        let cuts = item_cuts(0, text).unwrap();
         let words: Vec<&str> = cuts.iter().map(|&c| &text[c..c + 5]).collect();
         assert_eq!(words, ["param", "link ", "joint", "study"], "{cuts:?}");
     }
