@@ -19,7 +19,7 @@ type R<T> = Result<T, Diagnostic>;
 struct Walker {
     file: FileId,
     /// Where the text walked starts in the file (a piece of it, see
-    /// [`pieces`]): pest's positions are the piece's.
+    /// [`by_pieces`]): pest's positions are the piece's.
     offset: usize,
     /// Levels of the expression being walked (see [`MAX_DEPTH`]).
     depth: std::cell::Cell<usize>,
@@ -1473,9 +1473,9 @@ fn item_cuts(file: FileId, text: &str) -> Result<Vec<usize>, Diagnostic> {
 }
 
 /// The text's items parsed piece by piece (at `cuts`, [`item_cuts`],
-/// pieces of at least `piece_bytes`), on several threads when there are many pieces:
-/// pest then holds one piece's tokens at a time instead of the whole
-/// file's, which keeps a model of 10,000 muscles as fast per item as one
+/// pieces of at least `piece_bytes`), on several threads when there are
+/// many pieces: pest then holds one piece's tokens at a time instead of
+/// the whole file's, which keeps a model of 10,000 muscles as fast per item as one
 /// of 100. `None` when there is one piece, or when a piece does not parse
 /// or walk: the whole text is then parsed at once, for the same answer
 /// or the same diagnostic as before the cut.
