@@ -525,9 +525,8 @@ pub fn solve_posture(
     reuse: bool,
 ) -> Result<Solution, Failure> {
     let mut diags = Vec::new();
-    let default_lay = lay;
     let (mut nums, scaled) = posture(model, lay, env, &mut diags);
-    let lay = scaled.as_ref().unwrap_or(lay);
+    let at = scaled.as_ref().unwrap_or(lay);
     if diags.iter().any(Diagnostic::is_error) {
         return Err(Failure {
             diags,
@@ -540,15 +539,70 @@ pub fn solve_posture(
     if solvers.lowered.len() < model.stages.len() {
         solvers.lowered.resize_with(model.stages.len(), || None);
     }
-    let brief = solvers.brief;
+    // The lowered problems are lent out while the stages borrow them, and
+    // given back before anything else reads them.
+    let mut lowered = std::mem::take(&mut solvers.lowered);
+    let done = stages_at(
+        model,
+        at,
+        &mut nums,
+        bounds,
+        (solvers, &mut lowered),
+        reuse,
+        diags,
+    );
+    solvers.lowered = lowered;
+    match done? {
+        Stages::Done {
+            stages,
+            warnings,
+            last_x,
+            load_sens,
+        } => posture_solution(model, at, &nums, &last_x, stages, warnings, load_sens),
+        Stages::Stalled(idx) => {
+            // A fresh solver sometimes succeeds where an updated one stalled.
+            if let Some(slot) = solvers.slots.get_mut(idx) {
+                *slot = None;
+            }
+            solve_posture(model, lay, nums.env, bounds, solvers, false)
+        }
+    }
+}
+
+/// Where the stages of a posture got to.
+enum Stages {
+    Done {
+        stages: Vec<StageOutcome>,
+        warnings: Vec<Diagnostic>,
+        last_x: Vec<f64>,
+        load_sens: Vec<Option<(f64, String)>>,
+    },
+    /// Stage `idx`'s updated solver stalled: the posture is solved again
+    /// with fresh solvers.
+    Stalled(usize),
+}
+
+/// Lowers and solves every stage in order at the posture `nums` (each
+/// stage's optimum goes into `nums.env` for the stages after it): the fast
+/// path first, Clarabel where it has no certified answer. A failure
+/// carries `diags`, the posture's own, with its own.
+fn stages_at(
+    model: &Model,
+    lay: &Layout,
+    nums: &mut crate::lower::Numbers,
+    bounds: &[Bound],
+    (solvers, lowered): (&mut Solvers, &mut [Option<Lowered>]),
+    reuse: bool,
+    mut diags: Vec<Diagnostic>,
+) -> Result<Stages, Failure> {
     let mut stages = Vec::new();
     let mut warnings = Vec::new();
     let mut last_x: Vec<f64> = Vec::new();
     let mut load_sens = Vec::new();
     for (s, stage) in model.stages.iter() {
         let mut spare = None;
-        let slot = solvers.lowered.get_mut(s.idx()).unwrap_or(&mut spare);
-        let p = lower_stage_in(model, lay, &nums, s, bounds, &mut diags, slot);
+        let slot = lowered.get_mut(s.idx()).unwrap_or(&mut spare);
+        let p = lower_stage_in(model, lay, nums, s, bounds, &mut diags, slot);
         if diags.iter().any(Diagnostic::is_error) {
             return Err(Failure {
                 diags,
@@ -556,137 +610,29 @@ pub fn solve_posture(
             });
         }
         let t0 = Instant::now();
-        // The certified fast path first, where the previous posture left a
-        // guess; Clarabel where its certificate fails. With no guess, a QP
-        // tries from no row held ([`crate::fast::cold`]), and only its
-        // certified answer counts: the rest is Clarabel's first posture,
-        // not a fallback.
-        let guess = solvers.guesses.get(s.idx()).cloned().flatten();
-        let fast = match (&guess, solvers.fast) {
-            (Some(g), true) => Some(crate::fast::solve(
-                p,
-                g,
-                solvers.max_repairs.unwrap_or(crate::fast::MAX_REPAIRS),
-            )),
-            (None, true) => {
-                let most = crate::fast::COLD_REPAIRS;
-                crate::fast::cold(p, solvers.max_repairs.map_or(most, |m| m.min(most))).map(Ok)
-            }
-            _ => None,
-        };
-        let (status, x, z, iterations, path) = if let Some(Ok(c)) = fast {
-            solvers.certified += 1;
-            if let Some(g) = solvers.guesses.get_mut(s.idx()) {
-                *g = Some(c.next);
-            }
-            (SolverStatus::Solved, c.x, c.z, 0, Path::Certified)
-        } else {
-            let path = if fast.is_some() {
-                solvers.fallbacks += 1;
-                Path::Fallback
-            } else {
-                Path::Clarabel
-            };
-            let max_iter = solvers.max_iter;
-            let (rb, up) = (&mut solvers.rebuilds, &mut solvers.updates);
-            let Some(slot) = solvers.slots.get_mut(s.idx()) else {
-                continue;
-            };
-            let solver = match get_solver(slot, p, (rb, up), reuse, max_iter) {
-                Ok(x) => x,
-                Err(e) => {
-                    return Err(Failure {
-                        diags: vec![Diagnostic::error(
-                            "E0503",
-                            format!("the solver rejected stage `{}`: {e}", stage.name),
-                            stage.span,
-                        )],
-                        solver: true,
-                    })
-                }
-            };
-            solver.solve();
-            let sol = &solver.solution;
-            let status = conic_solved(p, sol.status);
-            match status {
-                SolverStatus::Solved | SolverStatus::AlmostSolved => {}
-                SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
-                    return Err(Failure {
-                        diags: vec![explain_infeasible(model, lay, p, &sol.z, !brief)],
-                        solver: true,
-                    })
-                }
-                SolverStatus::DualInfeasible | SolverStatus::AlmostDualInfeasible => {
-                    return Err(Failure {
-                        diags: vec![explain_unbounded(model, p, &sol.x)],
-                        solver: true,
-                    })
-                }
-                SolverStatus::MaxIterations
-                | SolverStatus::MaxTime
-                | SolverStatus::NumericalError
-                | SolverStatus::InsufficientProgress
-                | SolverStatus::Unsolved
-                | SolverStatus::CallbackTerminated => {
-                    // A fresh solver sometimes succeeds where an updated one stalled.
-                    if reuse {
-                        if let Some(slot) = solvers.slots.get_mut(s.idx()) {
-                            *slot = None;
-                        }
-                        return solve_posture(model, default_lay, nums.env, bounds, solvers, false);
+        let answer = match certified(p, s.idx(), solvers) {
+            Ok(a) => a,
+            Err(path) => {
+                match clarabel_stage(model, lay, p, (s.idx(), stage), solvers, reuse, path) {
+                    Clarabel::Answer(a, warning) => {
+                        warnings.extend(warning);
+                        a
                     }
-                    return Err(Failure {
-                        diags: vec![Diagnostic::error(
-                            "E0503",
-                            format!(
-                                "the solver stopped on stage `{}`: {} after {} iterations",
-                                stage.name,
-                                status_word(status),
-                                sol.iterations
-                            ),
-                            stage.span,
-                        )
-                        .with_help("the model may be badly scaled or nearly infeasible; check bounds and lines of action, or raise the iteration limit with `--max-iter`")],
-                        solver: true,
-                    });
+                    Clarabel::Failed(f) => return Err(f),
+                    Clarabel::Stalled => return Ok(Stages::Stalled(s.idx())),
+                    Clarabel::NoSlot => continue,
                 }
             }
-            if status == SolverStatus::AlmostSolved {
-                warnings.push(
-                    Diagnostic::warning(
-                        "W0003",
-                        format!("stage `{}` was solved to reduced accuracy", stage.name),
-                        stage.span,
-                    )
-                    .with_label("the solver met only its reduced tolerances")
-                    .with_help("the model may be badly scaled (very different pcsa values or lever arms), or a bound may leave no room, like `max(...) <= 1 * stage`, or `--max-iter` is low"),
-                );
-            }
-            // The next posture's guess: Clarabel's answer classified, and
-            // polished here (its active set certified at this posture) where
-            // that works, so the guess carried along is an exact one.
-            let next = (solvers.fast && p.is_polyhedral()).then(|| {
-                let tries = solvers.vertex_tries.unwrap_or(crate::fast::VERTEX_TRIES);
-                crate::fast::from_interior(p, &sol.x, &sol.s, &sol.z, tries)
-            });
-            let out = (status, sol.x.clone(), sol.z.clone(), sol.iterations, path);
-            if solvers.guesses.len() < model.stages.len() {
-                solvers.guesses.resize(model.stages.len(), None);
-            }
-            if let Some(g) = solvers.guesses.get_mut(s.idx()) {
-                *g = next;
-            }
-            out
         };
         let elapsed = t0.elapsed().as_secs_f64();
-        let value = crate::lower::terms_value(lay, &nums, &stage.objective.terms, &x);
+        let value = crate::lower::terms_value(lay, nums, &stage.objective.terms, &answer.x);
         let (unit, factor) = stage.objective.report_unit();
-        if !value.is_finite() || x.iter().any(|v| !v.is_finite()) {
+        if !value.is_finite() || answer.x.iter().any(|v| !v.is_finite()) {
             return Err(not_finite(&stage.name, stage.span, value / factor, unit));
         }
-        let binding = binding_rows(p, lay, &z, (unit, factor));
+        let binding = binding_rows(p, lay, &answer.z, (unit, factor));
         if s.idx() + 1 == model.stages.len() {
-            load_sens = load_sensitivity(model, lay, &nums, p, &z, factor);
+            load_sens = load_sensitivity(model, lay, nums, p, &answer.z, factor);
         }
         if let Some(v) = nums.env.stages.get_mut(s.idx()) {
             *v = value;
@@ -694,16 +640,201 @@ pub fn solve_posture(
         stages.push(StageOutcome {
             name: stage.name.clone(),
             kind: p.kind,
-            status: status_word(status).to_string(),
+            status: status_word(answer.status).to_string(),
             objective: value / factor,
             unit: unit.to_string(),
-            iterations,
+            iterations: answer.iterations,
             solve_time_s: elapsed,
             binding,
-            path,
+            path: answer.path,
         });
-        last_x = x;
+        last_x = answer.x;
     }
+    Ok(Stages::Done {
+        stages,
+        warnings,
+        last_x,
+        load_sens,
+    })
+}
+
+/// A stage's answer at one posture, before it is reported.
+struct StageAnswer {
+    status: SolverStatus,
+    x: Vec<f64>,
+    z: Vec<f64>,
+    iterations: u32,
+    path: Path,
+}
+
+/// The certified fast path's answer for stage `idx`: from the guess the
+/// previous posture left, or, with no guess, a QP's try from no row held
+/// ([`crate::fast::cold`]), where only a certified answer counts. Else
+/// the path Clarabel's answer will have: a fallback where a guess was
+/// tried and rejected (counted here), Clarabel's first posture where there
+/// was none.
+fn certified(p: &StageProblem, idx: usize, solvers: &mut Solvers) -> Result<StageAnswer, Path> {
+    if !solvers.fast {
+        return Err(Path::Clarabel);
+    }
+    let c = match solvers.guesses.get(idx).and_then(Option::as_ref) {
+        Some(g) => {
+            let most = solvers.max_repairs.unwrap_or(crate::fast::MAX_REPAIRS);
+            match crate::fast::solve(p, g, most) {
+                Ok(c) => c,
+                Err(_) => {
+                    solvers.fallbacks += 1;
+                    return Err(Path::Fallback);
+                }
+            }
+        }
+        None => {
+            let most = crate::fast::COLD_REPAIRS;
+            let most = solvers.max_repairs.map_or(most, |m| m.min(most));
+            crate::fast::cold(p, most).ok_or(Path::Clarabel)?
+        }
+    };
+    solvers.certified += 1;
+    if let Some(g) = solvers.guesses.get_mut(idx) {
+        *g = Some(c.next);
+    }
+    Ok(StageAnswer {
+        status: SolverStatus::Solved,
+        x: c.x,
+        z: c.z,
+        iterations: 0,
+        path: Path::Certified,
+    })
+}
+
+/// What Clarabel's solve of a stage came to.
+enum Clarabel {
+    /// Solved (a warning where only to reduced accuracy).
+    Answer(StageAnswer, Option<Diagnostic>),
+    Failed(Failure),
+    /// An updated solver stalled: the posture is solved again afresh.
+    Stalled,
+    /// The stage has no solver slot (not met: the slots are made first).
+    NoSlot,
+}
+
+/// Stage `idx` by Clarabel (reusing its solver where `reuse`), its status
+/// in the model's words, and the guess its answer leaves for the next
+/// posture's fast path.
+fn clarabel_stage(
+    model: &Model,
+    lay: &Layout,
+    p: &StageProblem,
+    (idx, stage): (usize, &Stage),
+    solvers: &mut Solvers,
+    reuse: bool,
+    path: Path,
+) -> Clarabel {
+    let brief = solvers.brief;
+    let max_iter = solvers.max_iter;
+    let (rb, up) = (&mut solvers.rebuilds, &mut solvers.updates);
+    let Some(slot) = solvers.slots.get_mut(idx) else {
+        return Clarabel::NoSlot;
+    };
+    let solver = match get_solver(slot, p, (rb, up), reuse, max_iter) {
+        Ok(x) => x,
+        Err(e) => {
+            return Clarabel::Failed(Failure {
+                diags: vec![Diagnostic::error(
+                    "E0503",
+                    format!("the solver rejected stage `{}`: {e}", stage.name),
+                    stage.span,
+                )],
+                solver: true,
+            })
+        }
+    };
+    solver.solve();
+    let sol = &solver.solution;
+    let status = conic_solved(p, sol.status);
+    match status {
+        SolverStatus::Solved | SolverStatus::AlmostSolved => {}
+        SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
+            return Clarabel::Failed(Failure {
+                diags: vec![explain_infeasible(model, lay, p, &sol.z, !brief)],
+                solver: true,
+            })
+        }
+        SolverStatus::DualInfeasible | SolverStatus::AlmostDualInfeasible => {
+            return Clarabel::Failed(Failure {
+                diags: vec![explain_unbounded(model, p, &sol.x)],
+                solver: true,
+            })
+        }
+        SolverStatus::MaxIterations
+        | SolverStatus::MaxTime
+        | SolverStatus::NumericalError
+        | SolverStatus::InsufficientProgress
+        | SolverStatus::Unsolved
+        | SolverStatus::CallbackTerminated => {
+            if reuse {
+                return Clarabel::Stalled;
+            }
+            return Clarabel::Failed(Failure {
+                diags: vec![Diagnostic::error(
+                    "E0503",
+                    format!(
+                        "the solver stopped on stage `{}`: {} after {} iterations",
+                        stage.name,
+                        status_word(status),
+                        sol.iterations
+                    ),
+                    stage.span,
+                )
+                .with_help("the model may be badly scaled or nearly infeasible; check bounds and lines of action, or raise the iteration limit with `--max-iter`")],
+                solver: true,
+            });
+        }
+    }
+    let warning = (status == SolverStatus::AlmostSolved).then(|| {
+        Diagnostic::warning(
+            "W0003",
+            format!("stage `{}` was solved to reduced accuracy", stage.name),
+            stage.span,
+        )
+        .with_label("the solver met only its reduced tolerances")
+        .with_help("the model may be badly scaled (very different pcsa values or lever arms), or a bound may leave no room, like `max(...) <= 1 * stage`, or `--max-iter` is low")
+    });
+    // The next posture's guess: Clarabel's answer classified, and
+    // polished here (its active set certified at this posture) where
+    // that works, so the guess carried along is an exact one.
+    let next = (solvers.fast && p.is_polyhedral()).then(|| {
+        let tries = solvers.vertex_tries.unwrap_or(crate::fast::VERTEX_TRIES);
+        crate::fast::from_interior(p, &sol.x, &sol.s, &sol.z, tries)
+    });
+    let answer = StageAnswer {
+        status,
+        x: sol.x.clone(),
+        z: sol.z.clone(),
+        iterations: sol.iterations,
+        path,
+    };
+    if solvers.guesses.len() < model.stages.len() {
+        solvers.guesses.resize(model.stages.len(), None);
+    }
+    if let Some(g) = solvers.guesses.get_mut(idx) {
+        *g = next;
+    }
+    Clarabel::Answer(answer, warning)
+}
+
+/// The posture's solution from the last stage's answer `x`: forces,
+/// reactions and moments in SI, the equilibrium residual, stresses,
+/// activations and net moments, and the warnings they call for.
+fn posture_solution(
+    model: &Model,
+    lay: &Layout,
+    nums: &crate::lower::Numbers,
+    last_x: &[f64],
+    stages: Vec<StageOutcome>,
+    mut warnings: Vec<Diagnostic>,
+    load_sens: Vec<Option<(f64, String)>>,
+) -> Result<Solution, Failure> {
     let ne = model.elements.len();
     let mut forces: Vec<f64> = (0..ne)
         .map(|e| {
@@ -726,7 +857,7 @@ pub fn solve_posture(
         })
         .collect();
     // The residual is the solver's own solution's, before the clamp below.
-    let residual = residual(lay, &nums, &forces, &joints, &moments);
+    let residual = residual(lay, nums, &forces, &joints, &moments);
     // A tension is >= 0 by a row of every stage; an interior-point solver
     // meets that row only to its tolerance and can leave -1e-6 N on an
     // element at rest. Every output reads these values, so this one rule
@@ -763,7 +894,7 @@ pub fn solve_posture(
         return Err(not_finite(name, span, largest, "N"));
     }
     warnings.extend(stress_warnings(model, &nums.env, &stresses));
-    let net_moments = crate::netmoment::net_moments(model, lay, &nums, &joints, &moments);
+    let net_moments = crate::netmoment::net_moments(model, lay, nums, &joints, &moments);
     Ok(Solution {
         params: nums.env.params.clone(),
         stages,
