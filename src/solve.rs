@@ -539,6 +539,11 @@ pub fn solve_posture(
     if solvers.lowered.len() < model.stages.len() {
         solvers.lowered.resize_with(model.stages.len(), || None);
     }
+    // A guess for every stage, so that a certified first posture (a QP's
+    // cold start) leaves its guess as Clarabel's does.
+    if solvers.guesses.len() < model.stages.len() {
+        solvers.guesses.resize(model.stages.len(), None);
+    }
     // The lowered problems are lent out while the stages borrow them, and
     // given back before anything else reads them.
     let mut lowered = std::mem::take(&mut solvers.lowered);
@@ -814,9 +819,6 @@ fn clarabel_stage(
         iterations: sol.iterations,
         path,
     };
-    if solvers.guesses.len() < model.stages.len() {
-        solvers.guesses.resize(model.stages.len(), None);
-    }
     if let Some(g) = solvers.guesses.get_mut(idx) {
         *g = next;
     }

@@ -218,6 +218,38 @@ fn a_wrong_guess_falls_back_to_clarabels_answer() {
         .all(|g| g.as_ref().is_some_and(|g| !g.x.is_empty())));
 }
 
+/// A model whose first stage is a QP (the squat: minimum summed squared
+/// activation) has no Clarabel answer at its first posture: the QP starts
+/// from no row held ([`pelv::fast::cold`]), and its certified answer
+/// leaves the guess the next posture starts from, as Clarabel's would.
+/// (Before, that guess was dropped, and every posture started cold.)
+#[test]
+fn a_first_stage_qp_certified_cold_leaves_its_guess() {
+    let c = compile("examples/squat.pelv", None);
+    let lay = c.layout.as_ref().unwrap();
+    let study = c.model.study_by_name("squat").unwrap();
+    let ps = pelv::study::postures(study, &[]);
+    assert!(ps.len() >= 2);
+    let mut solvers = Solvers {
+        fast: true,
+        ..Solvers::default()
+    };
+    let mut d = Vec::new();
+    let env = pelv::study::posture_env(&c.model, Some(study), &ps[0], &mut d);
+    let first = solve_posture(&c.model, lay, env, &study.bounds, &mut solvers, true).unwrap();
+    assert_eq!(first.stages[0].path, Path::Certified);
+    assert_eq!((solvers.certified, solvers.fallbacks), (1, 0));
+    let g = solvers.guesses[0].as_ref().expect("the cold start's guess");
+    assert!(!g.x.is_empty() && g.active.iter().any(|a| *a));
+    // The next posture starts from it and is certified.
+    let env = pelv::study::posture_env(&c.model, Some(study), &ps[1], &mut d);
+    let second = solve_posture(&c.model, lay, env, &study.bounds, &mut solvers, true).unwrap();
+    assert_eq!(second.stages[0].path, Path::Certified);
+    assert_eq!((solvers.certified, solvers.fallbacks), (2, 0));
+    let want = fresh(&c, study, &ps[1]).unwrap();
+    assert!(agree(second.stages[0].objective, want.stages[0].objective));
+}
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: 4, ..ProptestConfig::default() })]
 
