@@ -477,10 +477,85 @@ pub fn factor<'a, 'p>(pr: &'a Prepared<'p>, active: &[bool]) -> Option<Factor<'a
 /// factorisation where `lu` (without it, [`Factor::face_directions`]
 /// works and the solves refuse).
 pub fn reduce<'a, 'p>(pr: &'a Prepared<'p>, active: &[bool], lu: bool) -> Option<Factor<'a, 'p>> {
+    let n = pr.p.q.len();
+    // 1. Substitutions from the short held rows.
+    let Substituted {
+        mut vars,
+        eliminated,
+        kept,
+        steps,
+    } = substitute(pr, active)?;
+    // Every column as alpha + beta * root.
+    let sub: Vec<(f64, f64, Option<usize>)> = (0..n).map(|j| resolve(&mut vars, j)).collect();
+    let roots: Vec<usize> = (0..n)
+        .filter(|j| matches!(vars.get(*j), Some(Var::Root)))
+        .collect();
+    let mut pos = vec![usize::MAX; n];
+    for (k, j) in roots.iter().enumerate() {
+        *pos.get_mut(*j)? = k;
+    }
+    // The reduced problem in the roots u (x = alpha + T u): its Hessian
+    // and kept rows (the linear term and right side depend on the data,
+    // see [`Factor::solve_data`]).
+    let tcol = |j: usize| -> Option<(usize, f64)> {
+        let (_, be, r) = *sub.get(j)?;
+        let r = r?;
+        Some((*pos.get(r)?, be))
+    };
+    let p_sum = reduced_hessian(pr, &tcol);
+    let ar = kept_rows(pr, &kept, roots.len(), &tcol);
+    // 2. Roots whose Hessian is a positive diagonal alone are condensed.
+    let Condensed {
+        p_nz,
+        dense,
+        diag,
+        inv_d,
+        p_dd,
+    } = condense(p_sum, roots.len());
+    let dcol = diag_cols(&diag, &ar);
+    // 3. The dense system, factorised.
+    let lu = if dense.len() + kept.len() == 0 || !lu {
+        Solver::Empty
+    } else {
+        factorise(pr.is_lp(), &dense, &diag, &inv_d, &p_dd, &ar, &dcol)?
+    };
+    Some(Factor {
+        pr,
+        sub,
+        steps,
+        roots,
+        pos,
+        kept,
+        eliminated,
+        dense,
+        diag,
+        inv_d,
+        dcol,
+        p_nz,
+        ar,
+        lu,
+    })
+}
+
+/// The held rows sorted, and the substitutions of the short ones.
+struct Substituted {
+    vars: Vec<Var>,
+    /// Held rows substituted (or fixing a column), in the order made.
+    eliminated: Vec<usize>,
+    /// Held rows left for the dense system.
+    kept: Vec<usize>,
+    steps: Vec<Step>,
+}
+
+/// The held rows of `active` with one or two nonzeros as substitutions,
+/// singletons first, each read in the columns left after the ones before
+/// it: one live term fixes its column, two express the column with the
+/// larger coefficient through the other, none is a redundant row
+/// (dropped), more is a kept row.
+fn substitute(pr: &Prepared, active: &[bool]) -> Option<Substituted> {
     let p = pr.p;
     let (m, n) = (p.b.len(), p.q.len());
     let held = |i: usize| i < p.n_zero || active.get(i - p.n_zero).copied().unwrap_or(false);
-    // 1. Substitutions from the short held rows, singletons first.
     let mut vars = vec![Var::Root; n];
     let mut eliminated: Vec<usize> = Vec::new();
     let mut kept: Vec<usize> = Vec::new();
@@ -495,7 +570,6 @@ pub fn reduce<'a, 'p>(pr: &'a Prepared<'p>, active: &[bool], lu: bool) -> Option
     // Singleton rows: fix their column (a second row on a fixed column is
     // redundant or contradicts it; either way it is not eliminated again).
     let singles = std::mem::take(&mut eliminated);
-    let mut redundant: Vec<usize> = Vec::new();
     let mut steps: Vec<Step> = Vec::new();
     for i in singles.into_iter().chain(short) {
         let mut c0 = 0.0;
@@ -530,7 +604,7 @@ pub fn reduce<'a, 'p>(pr: &'a Prepared<'p>, active: &[bool], lu: bool) -> Option
         }
         let rhs = p.b.get(i)? - c0;
         match live.get(..nl).unwrap_or(&[]) {
-            [] => redundant.push(i),
+            [] => {}
             [(k, g)] => {
                 *vars.get_mut(*k)? = Var::Fixed(rhs / g);
                 eliminated.push(i);
@@ -565,28 +639,21 @@ pub fn reduce<'a, 'p>(pr: &'a Prepared<'p>, active: &[bool], lu: bool) -> Option
             _ => kept.push(i),
         }
     }
-    // Every column as alpha + beta * root.
-    let sub: Vec<(f64, f64, Option<usize>)> = (0..n).map(|j| resolve(&mut vars, j)).collect();
-    let roots: Vec<usize> = (0..n)
-        .filter(|j| matches!(vars.get(*j), Some(Var::Root)))
-        .collect();
-    let mut pos = vec![usize::MAX; n];
-    for (k, j) in roots.iter().enumerate() {
-        *pos.get_mut(*j)? = k;
-    }
-    let nr = roots.len();
-    let nk = kept.len();
-    // The reduced problem in the roots u (x = alpha + T u): its Hessian
-    // and kept rows (the linear term and right side depend on the data,
-    // see [`Factor::solve_data`]).
-    let tcol = |j: usize| -> Option<(usize, f64)> {
-        let (_, be, r) = *sub.get(j)?;
-        let r = r?;
-        Some((*pos.get(r)?, be))
-    };
-    // The reduced Hessian's nonzeros, by row then column (an entry met
-    // twice summed in the order met), for the refinement's products. (An
-    // LP has no Hessian: its reduced one is empty.)
+    Some(Substituted {
+        vars,
+        eliminated,
+        kept,
+        steps,
+    })
+}
+
+/// The reduced Hessian's nonzeros in the roots (`tcol`: a column's root
+/// and its factor), by row then column, an entry met twice summed in the
+/// order met. (An LP has no Hessian: its reduced one is empty.)
+fn reduced_hessian(
+    pr: &Prepared,
+    tcol: &dyn Fn(usize) -> Option<(usize, f64)>,
+) -> Vec<(usize, usize, f64)> {
     let mut p_all: Vec<(usize, usize, f64)> = Vec::with_capacity(pr.pent.len());
     for &(r, c, v) in &pr.pent {
         if let (Some((ur, br)), Some((uc, bc))) = (tcol(r), tcol(c)) {
@@ -601,7 +668,17 @@ pub fn reduce<'a, 'p>(pr: &'a Prepared<'p>, active: &[bool], lu: bool) -> Option
             _ => p_sum.push((r, c, v)),
         }
     }
-    let mut ar = DMatrix::<f64>::zeros(nk, nr);
+    p_sum
+}
+
+/// The kept rows in the `nr` roots.
+fn kept_rows(
+    pr: &Prepared,
+    kept: &[usize],
+    nr: usize,
+    tcol: &dyn Fn(usize) -> Option<(usize, f64)>,
+) -> DMatrix<f64> {
+    let mut ar = DMatrix::<f64>::zeros(kept.len(), nr);
     for (t, &i) in kept.iter().enumerate() {
         for (c, v) in pr.row(i) {
             if let Some((u, b)) = tcol(c) {
@@ -609,8 +686,24 @@ pub fn reduce<'a, 'p>(pr: &'a Prepared<'p>, active: &[bool], lu: bool) -> Option
             }
         }
     }
-    // 2. Roots whose Hessian is a positive diagonal alone are condensed
-    // (only the entries written can be nonzero).
+    ar
+}
+
+/// The roots split into condensed and dense ones.
+struct Condensed {
+    /// The reduced Hessian's nonzeros.
+    p_nz: Vec<(usize, usize, f64)>,
+    dense: Vec<usize>,
+    diag: Vec<usize>,
+    /// `1 / P_uu` of the condensed roots.
+    inv_d: Vec<f64>,
+    /// The Hessian's entries among the dense roots, in their own indices.
+    p_dd: Vec<(usize, usize, f64)>,
+}
+
+/// Roots whose Hessian is a positive diagonal entry alone (only the
+/// entries written can be nonzero) are condensed; the others stay dense.
+fn condense(p_sum: Vec<(usize, usize, f64)>, nr: usize) -> Condensed {
     let pmax = p_sum.iter().fold(0.0f64, |a, e| a.max(e.2.abs()));
     let mut off_diag = vec![false; nr];
     let mut pdiag = vec![0.0; nr];
@@ -638,8 +731,6 @@ pub fn reduce<'a, 'p>(pr: &'a Prepared<'p>, active: &[bool], lu: bool) -> Option
     let diag: Vec<usize> = (0..nr)
         .filter(|u| cond.get(*u).copied().unwrap_or(false))
         .collect();
-    let nd = dense.len();
-    let dim = nd + nk;
     let inv_d: Vec<f64> = diag
         .iter()
         .map(|&u| 1.0 / pdiag.get(u).copied().unwrap_or(1.0))
@@ -658,43 +749,32 @@ pub fn reduce<'a, 'p>(pr: &'a Prepared<'p>, active: &[bool], lu: bool) -> Option
             (a != usize::MAX && b != usize::MAX).then_some((a, b, v))
         })
         .collect();
-    let _ = redundant;
-    // The condensed roots' columns of the kept rows, their nonzeros only.
+    Condensed {
+        p_nz,
+        dense,
+        diag,
+        inv_d,
+        p_dd,
+    }
+}
+
+/// The condensed roots' columns of the kept rows `ar`, their nonzeros only.
+fn diag_cols(diag: &[usize], ar: &DMatrix<f64>) -> DiagCols {
+    let nk = ar.nrows();
     let mut dcols = Vec::new();
     let mut dcol_start = Vec::with_capacity(diag.len() + 1);
     dcol_start.push(0);
-    for &u in &diag {
+    for &u in diag {
         dcols.extend((0..nk).filter_map(|t| {
             let v = ar.get((t, u)).copied().unwrap_or(0.0);
             (v != 0.0).then_some((t, v))
         }));
         dcol_start.push(dcols.len());
     }
-    let dcol = DiagCols {
+    DiagCols {
         start: dcol_start,
         entries: dcols,
-    };
-    let lu = if dim == 0 || !lu {
-        Solver::Empty
-    } else {
-        factorise(pr.is_lp(), &dense, &diag, &inv_d, &p_dd, &ar, &dcol)?
-    };
-    Some(Factor {
-        pr,
-        sub,
-        steps,
-        roots,
-        pos,
-        kept,
-        eliminated,
-        dense,
-        diag,
-        inv_d,
-        dcol,
-        p_nz,
-        ar,
-        lu,
-    })
+    }
 }
 /// The reduced system's factorisation: an LP's nondegenerate vertex by its
 /// square rows; a QP, and an LP's degenerate vertex (more kept rows than
