@@ -205,9 +205,12 @@ fn contact_point(
     let mut fan_weight = f64::NEG_INFINITY;
     if mu < MU_BLEND_MAX {
         let mut sum = Vector3::zeros();
+        let mut root = None;
         for i in 1..FAN_SAMPLES - 1 {
             let sv = r1 + (i as f64 / FAN_SAMPLES as f64) * r1r2;
-            sum += unit_or_zero(closest(a, dims, sv, None) - sv);
+            let (c, t) = closest_from(a, dims, sv, None, root);
+            root = t;
+            sum += unit_or_zero(c - sv);
         }
         let mid = r1 + 0.5 * r1r2;
         let tip = mid + unit_or_zero(sum);
@@ -399,6 +402,22 @@ fn closest(
     p: Vector3<f64>,
     special: Option<usize>,
 ) -> Vector3<f64> {
+    closest_from(a, dims, p, special, None).0
+}
+
+/// [`closest`], and for a point on no coordinate plane its root `t` of
+/// Eberly's polynomial, Newton's method started from `start` where given
+/// (the root of a point nearby: the fan's samples are in a row, and each
+/// starts from the one before), else from OpenSim's start. A start that
+/// does not converge, or converges to a root below a pole, is tried again
+/// from OpenSim's.
+fn closest_from(
+    a: &Vector3<f64>,
+    dims: &Vector3<f64>,
+    p: Vector3<f64>,
+    special: Option<usize>,
+    start: Option<f64>,
+) -> (Vector3<f64>, Option<f64>) {
     let special = special.or_else(|| {
         let mut pick = None;
         let mut least = f64::INFINITY;
@@ -416,20 +435,20 @@ fn closest(
     match special {
         Some(0) => {
             let (y, z) = closest_on_ellipse(a.y, a.z, p.y, p.z);
-            Vector3::new(p.x, y, z)
+            (Vector3::new(p.x, y, z), None)
         }
         Some(1) => {
             let (z, x) = closest_on_ellipse(a.z, a.x, p.z, p.x);
-            Vector3::new(x, p.y, z)
+            (Vector3::new(x, p.y, z), None)
         }
         Some(_) => {
             let (x, y) = closest_on_ellipse(a.x, a.y, p.x, p.y);
-            Vector3::new(x, y, p.z)
+            (Vector3::new(x, y, p.z), None)
         }
         None => {
             let (a2, b2, c2) = (a.x * a.x, a.y * a.y, a.z * a.z);
             let (a2u2, b2v2, c2w2) = (a2 * p.x * p.x, b2 * p.y * p.y, c2 * p.z * p.z);
-            let mut t = if p.component_div(a).norm_squared() < 1.0 {
+            let cold = if p.component_div(a).norm_squared() < 1.0 {
                 0.0
             } else {
                 a.max() * p.norm()
@@ -441,22 +460,45 @@ fn closest(
                     c2 * p.z / (t + c2),
                 )
             };
-            for _ in 0..64 {
-                let (pp, qq, rr) = (t + a2, t + b2, t + c2);
-                let (p2, q2, r2) = (pp * pp, qq * qq, rr * rr);
-                let f = p2 * q2 * r2 - a2u2 * q2 * r2 - b2v2 * p2 * r2 - c2w2 * p2 * q2;
-                if f.abs() < 1e-9 {
-                    break;
+            // Newton's method on the polynomial from `t`, `more` steps
+            // after it met the tolerance: the root, and whether it met it.
+            let newton = |mut t: f64, mut more: usize| {
+                for _ in 0..64 {
+                    let (pp, qq, rr) = (t + a2, t + b2, t + c2);
+                    let (p2, q2, r2) = (pp * pp, qq * qq, rr * rr);
+                    let f = p2 * q2 * r2 - a2u2 * q2 * r2 - b2v2 * p2 * r2 - c2w2 * p2 * q2;
+                    if f.abs() < 1e-9 {
+                        if more == 0 {
+                            return (t, true);
+                        }
+                        more -= 1;
+                    }
+                    let (pq, pr, qr, pqr) = (pp * qq, pp * rr, qq * rr, pp * qq * rr);
+                    let fp = 2.0
+                        * (pqr * (qr + pr + pq)
+                            - a2u2 * qr * (qq + rr)
+                            - b2v2 * pr * (pp + rr)
+                            - c2w2 * pq * (pp + qq));
+                    t -= f / fp;
                 }
-                let (pq, pr, qr, pqr) = (pp * qq, pp * rr, qq * rr, pp * qq * rr);
-                let fp = 2.0
-                    * (pqr * (qr + pr + pq)
-                        - a2u2 * qr * (qq + rr)
-                        - b2v2 * pr * (pp + rr)
-                        - c2w2 * pq * (pp + qq));
-                t -= f / fp;
-            }
-            at(t)
+                (t, false)
+            };
+            // The nearest point's root is the one above every pole, -a²
+            // (its factors positive: the point on `p`'s side of each
+            // plane), where the polynomial has no other; and the
+            // polynomial's tolerance is met near a pole by points off the
+            // surface, so a started root must put its point on it.
+            let pole = -(a2.min(b2).min(c2));
+            let on_surface = |t: f64| (at(t).component_div(a).norm_squared() - 1.0).abs() < 1e-6;
+            // A started root takes one step more than the tolerance asks:
+            // where the factors are small (a point deep inside, its nearest
+            // point along the short axis) the tolerance leaves the point
+            // 1e-7 off, and the step past it brings it to rounding.
+            let t = match start.filter(|t| t.is_finite()).map(|t| newton(t, 1)) {
+                Some((t, true)) if t > pole && on_surface(t) => t,
+                _ => newton(cold, 0).0,
+            };
+            (at(t), Some(t))
         }
     }
 }
@@ -515,6 +557,64 @@ fn closest_on_ellipse(a: f64, b: f64, u: f64, v: f64) -> (f64, f64) {
 mod tests {
     #![allow(clippy::unwrap_used, clippy::indexing_slicing)]
     use super::*;
+
+    /// The nearest surface point from a start given (the fan's warm
+    /// start) against the root found by bisection to 1e-15 on the branch
+    /// above the poles, where it is the only one: along a chord through an
+    /// ellipsoid, each sample started from the root of the one before, and
+    /// from starts that are poor (far out, near a pole where the
+    /// polynomial is small everywhere, not a number), the answer is within
+    /// 5e-8 of it, as OpenSim's start is (its tolerance, 1e-9 on the
+    /// polynomial, leaves about 1e-8).
+    #[test]
+    fn a_started_nearest_point_is_the_root() {
+        let a = Vector3::new(1.4, 0.9, 0.7);
+        let (a2, b2, c2) = (a.x * a.x, a.y * a.y, a.z * a.z);
+        let (r1, r2) = (Vector3::new(-1.2, 0.2, 0.1), Vector3::new(1.1, -0.3, 0.2));
+        let exact = |p: Vector3<f64>| {
+            let point = |t: f64| {
+                Vector3::new(
+                    a2 * p.x / (t + a2),
+                    b2 * p.y / (t + b2),
+                    c2 * p.z / (t + c2),
+                )
+            };
+            let f = |t: f64| point(t).component_div(&a).norm_squared() - 1.0;
+            let (mut lo, mut hi) = (-c2 + 1e-15, 10.0);
+            for _ in 0..200 {
+                let mid = 0.5 * (lo + hi);
+                if f(mid) > 0.0 {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            point(0.5 * (lo + hi))
+        };
+        let (mut root, mut started) = (None, 0);
+        for i in 1..FAN_SAMPLES - 1 {
+            let sv = r1 + (i as f64 / FAN_SAMPLES as f64) * (r2 - r1);
+            let want = exact(sv);
+            assert!(
+                (closest(&a, &a, sv, None) - want).norm() < 5e-8,
+                "cold, sample {i}"
+            );
+            for start in [root, Some(1e6), Some(-0.999 * c2), Some(f64::NAN)] {
+                let (c, t) = closest_from(&a, &a, sv, None, start);
+                assert!(
+                    (c - want).norm() < 5e-8,
+                    "sample {i} from {start:?}: {c} vs {want}"
+                );
+                if start == root {
+                    root = t;
+                }
+            }
+            started += usize::from(root.is_some());
+        }
+        // Every sample but one on the plane y = 0 (solved as an ellipse,
+        // no root) gave the next its start.
+        assert_eq!(started, FAN_SAMPLES - 3);
+    }
 
     /// On a sphere (equal radii) the plane through both points and the
     /// centre side gives the great circle: the tangents and the arc are
