@@ -10,7 +10,8 @@
 #     481 postures.
 # Prints each run's certified postures and its solve time per posture
 # (the sum of the stages' `solve_time_s` in the JSON output, so the
-# process's start, the compile and the output are left out).
+# process's start, the compile and the output are left out), and the
+# whole time of the same run with `--format csv -o /dev/null`.
 set -e
 old=$1; new=$2; rounds=${3:-3}
 root=$(cd "$(dirname "$0")/../.." && pwd)
@@ -34,14 +35,17 @@ PY
 for r in $(seq "$rounds"); do
   for model in squat_fine arm_fine; do
     for b in "$old" "$new"; do
+      start=$(date +%s%N)
+      RAYON_NUM_THREADS=1 "$b" run "$tmp/$model.pelv" --study fine --format csv -o /dev/null
+      end=$(date +%s%N)
       RAYON_NUM_THREADS=1 "$b" run "$tmp/$model.pelv" --study fine --format json -o "$tmp/out.json"
-      python3 - "$tmp/out.json" "$model" "$b" <<'PY'
+      python3 - "$tmp/out.json" "$model" "$b" $(( (end - start) / 1000 )) <<'PY'
 import json, sys
 d = json.load(open(sys.argv[1]))
 ps = [p for p in d["postures"] if "stages" in p]
 t = sum(s["solve_time_s"] for p in ps for s in p["stages"])
 print(f"{sys.argv[2]:10} {sys.argv[3]:40} certified {d['solver']['certified']}/{len(d['postures'])}"
-      f"  solve {1e6 * t / len(ps):6.1f} us per posture")
+      f"  solve {1e6 * t / len(ps):6.1f} us per posture  whole run {int(sys.argv[4]) / 1e3:7.1f} ms")
 PY
     done
   done
