@@ -205,11 +205,17 @@ fn contact_point(
     let mut fan_weight = f64::NEG_INFINITY;
     if mu < MU_BLEND_MAX {
         let mut sum = Vector3::zeros();
-        let mut root = None;
+        // Each sample starts from the last two roots, extrapolated (the
+        // samples are evenly spaced), or from the last one.
+        let (mut root, mut before): (Option<f64>, Option<f64>) = (None, None);
         for i in 1..FAN_SAMPLES - 1 {
             let sv = r1 + (i as f64 / FAN_SAMPLES as f64) * r1r2;
-            let (c, t) = closest_from(a, dims, sv, None, root);
-            root = t;
+            let start = match (root, before) {
+                (Some(t), Some(u)) => Some(2.0 * t - u),
+                (t, _) => t,
+            };
+            let (c, t) = closest_from(a, dims, sv, None, start);
+            (before, root) = (root, t);
             sum += unit_or_zero(c - sv);
         }
         let mid = r1 + 0.5 * r1r2;
@@ -407,8 +413,9 @@ fn closest(
 
 /// [`closest`], and for a point on no coordinate plane its root `t` of
 /// Eberly's polynomial, Newton's method started from `start` where given
-/// (the root of a point nearby: the fan's samples are in a row, and each
-/// starts from the one before), else from OpenSim's start. A start that
+/// (from the roots of points nearby: the fan's samples are in a row, and
+/// each starts from the two before, extrapolated), else from OpenSim's
+/// start. A start that
 /// does not converge, or converges to a root below a pole, is tried again
 /// from OpenSim's.
 fn closest_from(
