@@ -415,9 +415,8 @@ fn closest(
 /// Eberly's polynomial, Newton's method started from `start` where given
 /// (from the roots of points nearby: the fan's samples are in a row, and
 /// each starts from the two before, extrapolated), else from OpenSim's
-/// start. A start that
-/// does not converge, or converges to a root below a pole, is tried again
-/// from OpenSim's.
+/// start. A start that does not converge, or converges off the nearest
+/// point's branch or off the surface, is tried again from OpenSim's.
 fn closest_from(
     a: &Vector3<f64>,
     dims: &Vector3<f64>,

@@ -1653,6 +1653,15 @@ mod tests {
             .unwrap();
     }
 
+    /// `text` parsed whole, and in pieces cut before every item.
+    fn both_ways(text: &str) -> (Result<File, Diagnostic>, Option<File>) {
+        let whole = parse_whole(0, text);
+        let pieces = item_cuts(0, text)
+            .ok()
+            .and_then(|cuts| by_pieces(0, text, &cuts, 1));
+        (whole, pieces)
+    }
+
     fn pieces_and_whole() {
         let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
         let mut files = Vec::new();
@@ -1663,10 +1672,7 @@ mod tests {
         let (mut cut, mut errors) = (0, 0);
         for f in &files {
             let text = std::fs::read_to_string(f).unwrap();
-            let whole = parse_whole(0, &text);
-            let pieces = item_cuts(0, &text)
-                .ok()
-                .and_then(|cuts| by_pieces(0, &text, &cuts, 1));
+            let (whole, pieces) = both_ways(&text);
             match (&whole, &pieces) {
                 (Ok(w), Some(p)) => {
                     assert_eq!(w, p, "{}", f.display());
@@ -1787,10 +1793,7 @@ mod tests {
                     t.insert_str(at, marks[rnd() % marks.len()]);
                 }
             }
-            let whole = parse_whole(0, &t);
-            let pieces = item_cuts(0, &t)
-                .ok()
-                .and_then(|cuts| by_pieces(0, &t, &cuts, 1));
+            let (whole, pieces) = both_ways(&t);
             match (&whole, &pieces) {
                 (Ok(w), Some(p)) => {
                     assert_eq!(w, p, "change {it}:\n{t}");
