@@ -737,6 +737,7 @@ fn clarabel_stage(
 ) -> Clarabel {
     let brief = solvers.brief;
     let max_iter = solvers.max_iter;
+    let vertex_tries = solvers.vertex_tries;
     let (rb, up) = (&mut solvers.rebuilds, &mut solvers.updates);
     let Some(slot) = solvers.slots.get_mut(idx) else {
         return Clarabel::NoSlot;
@@ -780,6 +781,21 @@ fn clarabel_stage(
             if reuse {
                 return Clarabel::Stalled;
             }
+            // Where it stalled near the optimum of an LP or QP, the active
+            // set its point suggests may be certified as the answer.
+            if let Some(c) =
+                certified_from_stall(p, (&sol.x, &sol.s, &sol.z), (max_iter, vertex_tries))
+            {
+                return certified_answer(c, sol.iterations, idx, solvers);
+            }
+            // A stall can hide an infeasible stage: asked as a question of
+            // feasibility alone, Clarabel then finds its certificate.
+            if let Some(z) = infeasibility(p, max_iter) {
+                return Clarabel::Failed(Failure {
+                    diags: vec![explain_infeasible(model, lay, p, &z, !brief)],
+                    solver: true,
+                });
+            }
             return Clarabel::Failed(Failure {
                 diags: vec![Diagnostic::error(
                     "E0503",
@@ -794,6 +810,14 @@ fn clarabel_stage(
                 .with_help("the model may be badly scaled or nearly infeasible; check bounds and lines of action, or raise the iteration limit with `--max-iter`")],
                 solver: true,
             });
+        }
+    }
+    // An LP or QP met only the reduced tolerances: where the active set
+    // its point suggests is certified, that is the answer, exact.
+    if status == SolverStatus::AlmostSolved {
+        if let Some(c) = certified_from_stall(p, (&sol.x, &sol.s, &sol.z), (max_iter, vertex_tries))
+        {
+            return certified_answer(c, sol.iterations, idx, solvers);
         }
     }
     let warning = (status == SolverStatus::AlmostSolved).then(|| {
@@ -823,6 +847,74 @@ fn clarabel_stage(
         *g = next;
     }
     Clarabel::Answer(answer, warning)
+}
+
+/// Stage `idx`'s answer certified from where Clarabel stopped short (it
+/// took `iterations`), and the guess it leaves for the next posture.
+fn certified_answer(
+    c: crate::fast::Certified,
+    iterations: u32,
+    idx: usize,
+    solvers: &mut Solvers,
+) -> Clarabel {
+    if let Some(g) = solvers.guesses.get_mut(idx) {
+        *g = solvers.fast.then_some(c.next);
+    }
+    Clarabel::Answer(
+        StageAnswer {
+            status: SolverStatus::Solved,
+            x: c.x,
+            z: c.z,
+            iterations,
+            path: Path::Certified,
+        },
+        None,
+    )
+}
+
+/// An LP or QP stage's certified answer from the point where Clarabel
+/// stopped short (stalled, out of iterations, or met only its reduced
+/// tolerances) without a `--max-iter` of the user's: its active set read as after a first posture
+/// ([`crate::fast::from_interior`]), then solved and repaired by the fast
+/// path. `None` where that is not certified (the stall stands).
+fn certified_from_stall(
+    p: &StageProblem,
+    (x, s, z): (&[f64], &[f64], &[f64]),
+    (max_iter, vertex_tries): (Option<u32>, Option<usize>),
+) -> Option<crate::fast::Certified> {
+    // With `--max-iter` the user asked for Clarabel's answer at that limit.
+    if max_iter.is_some()
+        || !p.is_polyhedral()
+        || x.iter().chain(s).chain(z).any(|v| !v.is_finite())
+    {
+        return None;
+    }
+    let tries = vertex_tries.unwrap_or(crate::fast::VERTEX_TRIES);
+    let g = crate::fast::from_interior(p, x, s, z, tries);
+    crate::fast::solve(p, &g, crate::fast::MAX_REPAIRS).ok()
+}
+
+/// The certificate of infeasibility of `p`'s rows, where a solve of them
+/// alone (no objective) finds one: `None` when they are feasible, or when
+/// that solve does not say.
+fn infeasibility(p: &StageProblem, max_iter: Option<u32>) -> Option<Vec<f64>> {
+    let n = p.q.len();
+    let zero_p = clarabel::algebra::CscMatrix::<f64>::zeros((n, n));
+    let mut s = DefaultSolver::new(
+        &zero_p,
+        &vec![0.0; n],
+        &p.a,
+        &p.b,
+        &cones(p),
+        stage_settings(p, max_iter),
+    )
+    .ok()?;
+    s.solve();
+    matches!(
+        s.solution.status,
+        SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible
+    )
+    .then(|| s.solution.z.clone())
 }
 
 /// The posture's solution from the last stage's answer `x`: forces,

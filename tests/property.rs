@@ -472,3 +472,75 @@ fn random_models_solve_in_equilibrium_within_their_bounds() {
     assert_eq!(ok + bad, n);
     assert!(ok * 10 >= n * 6, "most cases should solve: {ok} of {n}");
 }
+
+/// A case the property above found (CI, 2026-12-25): every muscle capped at
+/// 0 N, so the load cannot be balanced, but Clarabel stalled on the LP
+/// (`InsufficientProgress` after 6 iterations) instead of finding the
+/// certificate, and the posture failed with E0503 "the solver stopped".
+/// A stalled stage is asked again as a question of feasibility alone,
+/// which finds the certificate: E0501, explained in the model's links.
+#[test]
+fn a_stalled_infeasible_stage_is_explained_as_infeasible() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/fixtures/stalled_infeasible.pelv"
+    );
+    let text = std::fs::read_to_string(path).unwrap();
+    let compiled = pelv::compile_str("stalled_infeasible.pelv", &text);
+    assert!(!compiled.has_errors(), "{:?}", compiled.diags);
+    let lay = compiled.layout.as_ref().unwrap();
+    let mut diags = Vec::new();
+    let env = pelv::eval::env_for(&compiled.model, &[], &mut diags);
+    let f = solve_posture(
+        &compiled.model,
+        lay,
+        env,
+        &[],
+        &mut Solvers::default(),
+        false,
+    )
+    .expect_err("infeasible");
+    let codes: Vec<&str> = f.diags.iter().map(|d| d.code).collect();
+    assert_eq!(codes, ["E0501"]);
+    assert!(f.solver);
+    let help = f.diags[0].help.as_deref().unwrap_or("");
+    assert!(help.contains("link `body`"), "{help}");
+}
+
+/// Another case it found (2026-12-25): Clarabel met only its reduced
+/// tolerances on the LP (`almost_solved`, warning W0003). Its point's
+/// active set, solved and repaired by the fast path, is certified, so the
+/// stage is solved exactly, with the same optimum, and no warning.
+#[test]
+fn a_reduced_accuracy_stage_is_certified_when_it_can_be() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/fixtures/almost_solved_lp.pelv"
+    );
+    let text = std::fs::read_to_string(path).unwrap();
+    let compiled = pelv::compile_str("almost_solved_lp.pelv", &text);
+    assert!(!compiled.has_errors(), "{:?}", compiled.diags);
+    let lay = compiled.layout.as_ref().unwrap();
+    let mut diags = Vec::new();
+    let env = pelv::eval::env_for(&compiled.model, &[], &mut diags);
+    let s = solve_posture(
+        &compiled.model,
+        lay,
+        env,
+        &[],
+        &mut Solvers::default(),
+        false,
+    )
+    .unwrap();
+    assert!(s.warnings.is_empty(), "{:?}", s.warnings);
+    assert_eq!(s.stages[0].status, "solved");
+    assert_eq!(s.stages[0].path, pelv::solve::Path::Certified);
+    // Clarabel's reduced-accuracy optimum, 0.375326 MPa (pelv solve).
+    assert!(
+        (s.stages[0].objective - 0.375326).abs() < 1e-6,
+        "{}",
+        s.stages[0].objective
+    );
+    assert!(s.stages.iter().all(|st| st.status == "solved"));
+    assert!(s.residual < 1e-6, "{}", s.residual);
+}
