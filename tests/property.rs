@@ -473,6 +473,25 @@ fn random_models_solve_in_equilibrium_within_their_bounds() {
     assert!(ok * 10 >= n * 6, "most cases should solve: {ok} of {n}");
 }
 
+/// The one posture of tests/fixtures/`name`, solved as `pelv solve` does.
+fn solve_fixture(name: &str) -> Result<pelv::solve::Solution, pelv::solve::Failure> {
+    let path = format!("{}/tests/fixtures/{name}", env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(path).unwrap();
+    let compiled = pelv::compile_str(name, &text);
+    assert!(!compiled.has_errors(), "{:?}", compiled.diags);
+    let lay = compiled.layout.as_ref().unwrap();
+    let mut diags = Vec::new();
+    let env = pelv::eval::env_for(&compiled.model, &[], &mut diags);
+    solve_posture(
+        &compiled.model,
+        lay,
+        env,
+        &[],
+        &mut Solvers::default(),
+        false,
+    )
+}
+
 /// A case the property above found (CI, 2026-12-25): every muscle capped at
 /// 0 N, so the load cannot be balanced, but Clarabel stalled on the LP
 /// (`InsufficientProgress` after 6 iterations) instead of finding the
@@ -481,25 +500,7 @@ fn random_models_solve_in_equilibrium_within_their_bounds() {
 /// which finds the certificate: E0501, explained in the model's links.
 #[test]
 fn a_stalled_infeasible_stage_is_explained_as_infeasible() {
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/tests/fixtures/stalled_infeasible.pelv"
-    );
-    let text = std::fs::read_to_string(path).unwrap();
-    let compiled = pelv::compile_str("stalled_infeasible.pelv", &text);
-    assert!(!compiled.has_errors(), "{:?}", compiled.diags);
-    let lay = compiled.layout.as_ref().unwrap();
-    let mut diags = Vec::new();
-    let env = pelv::eval::env_for(&compiled.model, &[], &mut diags);
-    let f = solve_posture(
-        &compiled.model,
-        lay,
-        env,
-        &[],
-        &mut Solvers::default(),
-        false,
-    )
-    .expect_err("infeasible");
+    let f = solve_fixture("stalled_infeasible.pelv").expect_err("infeasible");
     let codes: Vec<&str> = f.diags.iter().map(|d| d.code).collect();
     assert_eq!(codes, ["E0501"]);
     assert!(f.solver);
@@ -513,25 +514,7 @@ fn a_stalled_infeasible_stage_is_explained_as_infeasible() {
 /// stage is solved exactly, with the same optimum, and no warning.
 #[test]
 fn a_reduced_accuracy_stage_is_certified_when_it_can_be() {
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/tests/fixtures/almost_solved_lp.pelv"
-    );
-    let text = std::fs::read_to_string(path).unwrap();
-    let compiled = pelv::compile_str("almost_solved_lp.pelv", &text);
-    assert!(!compiled.has_errors(), "{:?}", compiled.diags);
-    let lay = compiled.layout.as_ref().unwrap();
-    let mut diags = Vec::new();
-    let env = pelv::eval::env_for(&compiled.model, &[], &mut diags);
-    let s = solve_posture(
-        &compiled.model,
-        lay,
-        env,
-        &[],
-        &mut Solvers::default(),
-        false,
-    )
-    .unwrap();
+    let s = solve_fixture("almost_solved_lp.pelv").unwrap();
     assert!(s.warnings.is_empty(), "{:?}", s.warnings);
     assert_eq!(s.stages[0].status, "solved");
     assert_eq!(s.stages[0].path, pelv::solve::Path::Certified);
