@@ -786,7 +786,7 @@ fn clarabel_stage(
             if let Some(c) =
                 certified_from_stall(p, (&sol.x, &sol.s, &sol.z), (max_iter, vertex_tries))
             {
-                return certified_answer(c, sol.iterations, idx, solvers);
+                return certified_answer(c, (sol.iterations, path), idx, solvers);
             }
             // A stall can hide an infeasible stage: asked as a question of
             // feasibility alone, Clarabel then finds its certificate.
@@ -817,7 +817,7 @@ fn clarabel_stage(
     if status == SolverStatus::AlmostSolved {
         if let Some(c) = certified_from_stall(p, (&sol.x, &sol.s, &sol.z), (max_iter, vertex_tries))
         {
-            return certified_answer(c, sol.iterations, idx, solvers);
+            return certified_answer(c, (sol.iterations, path), idx, solvers);
         }
     }
     let warning = (status == SolverStatus::AlmostSolved).then(|| {
@@ -850,10 +850,12 @@ fn clarabel_stage(
 }
 
 /// Stage `idx`'s answer certified from where Clarabel stopped short (it
-/// took `iterations`), and the guess it leaves for the next posture.
+/// took `iterations`), and the guess it leaves for the next posture. Its
+/// path stays Clarabel's (`path`: a first posture or a fallback), so that
+/// a study's counts of certified and fallen-back postures stay apart.
 fn certified_answer(
     c: crate::fast::Certified,
-    iterations: u32,
+    (iterations, path): (u32, Path),
     idx: usize,
     solvers: &mut Solvers,
 ) -> Clarabel {
@@ -866,7 +868,7 @@ fn certified_answer(
             x: c.x,
             z: c.z,
             iterations,
-            path: Path::Certified,
+            path,
         },
         None,
     )
@@ -874,9 +876,10 @@ fn certified_answer(
 
 /// An LP or QP stage's certified answer from the point where Clarabel
 /// stopped short (stalled, out of iterations, or met only its reduced
-/// tolerances) without a `--max-iter` of the user's: its active set read as after a first posture
-/// ([`crate::fast::from_interior`]), then solved and repaired by the fast
-/// path. `None` where that is not certified (the stall stands).
+/// tolerances) without a `--max-iter` of the user's: its active set read
+/// as after a first posture ([`crate::fast::from_interior`]), then solved
+/// and repaired by the fast path. `None` where that is not certified (the
+/// stall stands).
 fn certified_from_stall(
     p: &StageProblem,
     (x, s, z): (&[f64], &[f64], &[f64]),

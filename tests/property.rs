@@ -511,13 +511,15 @@ fn a_stalled_infeasible_stage_is_explained_as_infeasible() {
 /// Another case it found (2026-12-25): Clarabel met only its reduced
 /// tolerances on the LP (`almost_solved`, warning W0003). Its point's
 /// active set, solved and repaired by the fast path, is certified, so the
-/// stage is solved exactly, with the same optimum, and no warning.
+/// stage is solved exactly, with the same optimum, and no warning; its
+/// path is still Clarabel's.
 #[test]
 fn a_reduced_accuracy_stage_is_certified_when_it_can_be() {
     let s = solve_fixture("almost_solved_lp.pelv").unwrap();
     assert!(s.warnings.is_empty(), "{:?}", s.warnings);
     assert_eq!(s.stages[0].status, "solved");
-    assert_eq!(s.stages[0].path, pelv::solve::Path::Certified);
+    // Clarabel's path (the fast path only polished its point), exact.
+    assert_eq!(s.stages[0].path, pelv::solve::Path::Clarabel);
     // Clarabel's reduced-accuracy optimum, 0.375326 MPa (pelv solve).
     assert!(
         (s.stages[0].objective - 0.375326).abs() < 1e-6,
