@@ -7,7 +7,7 @@
 #     301 postures;
 #   - arm26 imported from OpenSim (tests/fixtures/opensim/arm26.osim),
 #     20 N at the radial styloid, elbow 0-120 deg in 0.25 deg steps,
-#     481 postures.
+#     481 postures (ARM_STEP=0.02 in the environment: 6,001).
 # Prints each run's certified postures and its solve time per posture
 # (the sum of the stages' `solve_time_s` in the JSON output, so the
 # process's start, the compile and the output are left out), and the
@@ -17,9 +17,9 @@ old=$1; new=$2; rounds=${3:-3}
 root=$(cd "$(dirname "$0")/../.." && pwd)
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
-python3 - "$root" "$tmp" <<'PY'
+python3 - "$root" "$tmp" "${ARM_STEP:-0.25}" <<'PY'
 import sys
-root, tmp = sys.argv[1], sys.argv[2]
+root, tmp, arm_step = sys.argv[1], sys.argv[2], sys.argv[3]
 knees = [15 + 0.25 * i for i in range(301)]
 rows = ", ".join(f"({k:.2f} deg, {0.4 * k:.3f} deg, {0.9 * k:.3f} deg)" for k in knees)
 open(f"{tmp}/squat_fine.pelv", "w").write(
@@ -29,7 +29,7 @@ open(f"{tmp}/arm_fine.pelv", "w").write(
     'import "arm/arm26.pelv"\n'
     "load hand {\n  on r_ulna_radius_hand\n  at r_ulna_radius_hand.r_radius_styloid\n"
     "  force (0 N, -20 N, 0 N)\n}\n"
-    "study fine { sweep r_elbow_flex from 0 deg to 120 deg step 0.25 deg }\n")
+    f"study fine {{ sweep r_elbow_flex from 0 deg to 120 deg step {arm_step} deg }}\n")
 PY
 "$new" import "$root/tests/fixtures/opensim/arm26.osim" -o "$tmp/arm" >/dev/null 2>&1
 for r in $(seq "$rounds"); do
