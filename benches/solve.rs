@@ -228,9 +228,12 @@ fn study(c: &mut Criterion) {
                     let run = pelv::study::run_study(&c.model, lay, st, &[], reuse, &|| {});
                     assert!(run.solutions.iter().all(Result::is_ok));
                     if reuse {
-                        assert!(run.updates > 0);
+                        // A posture with reuse is either certified on the
+                        // fast path or solved by an updated solver (a
+                        // one-stage QP model is all certified: no update).
+                        assert!(run.updates + run.certified > 0);
                     } else {
-                        assert_eq!(run.updates, 0);
+                        assert_eq!(run.updates + run.certified, 0);
                     }
                     run
                 })
