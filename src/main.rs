@@ -833,6 +833,7 @@ fn run_cmd(
     let summary = serde_json::json!({
         "postures": run.solutions.len(),
         "certified": run.postures_certified(),
+        "answers_certified": run.answers_certified(),
         "fell_back": run.postures_fell_back(),
         "stage_solves_certified": run.certified,
         "stage_solves_fell_back": run.fallbacks,

@@ -28,6 +28,11 @@ pub struct StageOutcome {
     /// Which solver gave the answer.
     #[serde(skip)]
     pub path: Path,
+    /// The answer passed the certificate of optimality of [`crate::fast`]
+    /// (`fast::TOL`): found on the fast path, or in a study polished from
+    /// Clarabel's point ([`crate::fast::polish`]).
+    #[serde(skip)]
+    pub certified: bool,
 }
 
 /// How a stage was solved at a posture.
@@ -652,6 +657,7 @@ fn stages_at(
             solve_time_s: elapsed,
             binding,
             path: answer.path,
+            certified: answer.certified,
         });
         last_x = answer.x;
     }
@@ -670,6 +676,9 @@ struct StageAnswer {
     z: Vec<f64>,
     iterations: u32,
     path: Path,
+    /// The answer passed the fast path's certificate (on the fast path, or
+    /// from Clarabel's point).
+    certified: bool,
 }
 
 /// The certified fast path's answer for stage `idx`: from the guess the
@@ -709,6 +718,7 @@ fn certified(p: &StageProblem, idx: usize, solvers: &mut Solvers) -> Result<Stag
         z: c.z,
         iterations: 0,
         path: Path::Certified,
+        certified: true,
     })
 }
 
@@ -829,19 +839,29 @@ fn clarabel_stage(
         .with_label("the solver met only its reduced tolerances")
         .with_help("the model may be badly scaled (very different pcsa values or lever arms), or a bound may leave no room, like `max(...) <= 1 * stage`, or `--max-iter` is low")
     });
-    // The next posture's guess: Clarabel's answer classified, and
-    // polished here (its active set certified at this posture) where
-    // that works, so the guess carried along is an exact one.
-    let next = (solvers.fast && p.is_polyhedral()).then(|| {
+    // In a study, Clarabel's answer is polished: its active set certified
+    // at this posture (an LP's at a vertex), which is the stage's answer,
+    // exact, and the next posture's guess. Where that fails, the answer
+    // is Clarabel's and the guess its active set.
+    let next = if solvers.fast && p.is_polyhedral() {
         let tries = solvers.vertex_tries.unwrap_or(crate::fast::VERTEX_TRIES);
-        crate::fast::from_interior(p, &sol.x, &sol.s, &sol.z, tries)
-    });
+        match crate::fast::polish(p, &sol.x, &sol.s, &sol.z, tries) {
+            Ok(c) if warning.is_none() => {
+                return certified_answer(c, (sol.iterations, path), idx, solvers);
+            }
+            Ok(c) => Some(c.next),
+            Err(g) => Some(g),
+        }
+    } else {
+        None
+    };
     let answer = StageAnswer {
         status,
         x: sol.x.clone(),
         z: sol.z.clone(),
         iterations: sol.iterations,
         path,
+        certified: false,
     };
     if let Some(g) = solvers.guesses.get_mut(idx) {
         *g = next;
@@ -869,6 +889,7 @@ fn certified_answer(
             z: c.z,
             iterations,
             path,
+            certified: true,
         },
         None,
     )
@@ -877,7 +898,7 @@ fn certified_answer(
 /// An LP or QP stage's certified answer from the point where Clarabel
 /// stopped short (stalled, out of iterations, or met only its reduced
 /// tolerances) without a `--max-iter` of the user's: its active set read
-/// as after a first posture ([`crate::fast::from_interior`]), then solved
+/// as after a first posture ([`crate::fast::polish`]), then solved
 /// and repaired by the fast path. `None` where that is not certified (the
 /// stall stands).
 fn certified_from_stall(
@@ -893,8 +914,7 @@ fn certified_from_stall(
         return None;
     }
     let tries = vertex_tries.unwrap_or(crate::fast::VERTEX_TRIES);
-    let g = crate::fast::from_interior(p, x, s, z, tries);
-    crate::fast::solve(p, &g, crate::fast::MAX_REPAIRS).ok()
+    crate::fast::polish(p, x, s, z, tries).ok()
 }
 
 /// The certificate of infeasibility of `p`'s rows, where a solve of them

@@ -258,6 +258,19 @@ impl StudyRun {
             .count()
     }
 
+    /// Postures whose every stage's answer passed the certificate of
+    /// optimality: on the fast path, or polished from Clarabel's point at
+    /// a chunk's first posture or a fallback ([`crate::fast::polish`]).
+    pub fn answers_certified(&self) -> usize {
+        self.solutions
+            .iter()
+            .filter(|r| {
+                r.as_ref()
+                    .is_ok_and(|s| !s.stages.is_empty() && s.stages.iter().all(|st| st.certified))
+            })
+            .count()
+    }
+
     /// Postures whose every stage was certified on the fast path.
     pub fn postures_certified(&self) -> usize {
         self.solutions

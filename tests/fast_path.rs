@@ -53,6 +53,14 @@ fn agree(a: f64, b: f64) -> bool {
     (a - b).abs() <= 1e-6 * a.abs().max(b.abs()) + 1e-12
 }
 
+/// A study's stage objective `got` against fresh Clarabel's `want`: they
+/// agree, or `got` is a certified optimum of zero and Clarabel's is within
+/// its absolute gap tolerance (`tol_gap_abs`, 1e-8) of it, which a
+/// relative test cannot see (an unloaded posture: Clarabel 4e-12 MPa).
+fn agree_stage(got: &pelv::solve::StageOutcome, want: f64) -> bool {
+    agree(got.objective, want) || (got.certified && got.objective == 0.0 && want.abs() <= 1e-8)
+}
+
 fn fresh(c: &Compiled, study: &Study, p: &pelv::study::Posture) -> Option<Solution> {
     let lay = c.layout.as_ref().unwrap();
     let mut diags = Vec::new();
@@ -82,7 +90,7 @@ fn check_study(c: &Compiled, study: &Study, what: &str) -> (usize, usize) {
             (Ok(got), Some(want)) => {
                 for (g, w) in got.stages.iter().zip(&want.stages) {
                     assert!(
-                        agree(g.objective, w.objective),
+                        agree_stage(g, w.objective),
                         "{what} posture {i}: stage {} objective {} ({:?}) vs fresh Clarabel {}",
                         g.name,
                         g.objective,
@@ -149,9 +157,37 @@ fn pelvis_hip_sweep_is_mostly_certified() {
     );
 }
 
+/// Every posture of a pelvis sweep of two chunks has a certified answer:
+/// on the fast path, or at each chunk's first posture Clarabel's answer
+/// polished ([`pelv::fast::polish`]), which then has Clarabel's path and
+/// iterations. Those polished answers agree with fresh Clarabel, as every
+/// posture does (`check_study`).
+#[test]
+fn every_posture_of_a_pelvis_sweep_has_a_certified_answer() {
+    let c = pelvis_study("  sweep hip_flexion from 0 deg to 60 deg step 0.4 deg");
+    let study = c.model.study_by_name("s").unwrap();
+    let lay = c.layout.as_ref().unwrap();
+    let run = pelv::study::run_study(&c.model, lay, study, &[], true, &|| {});
+    let n = run.solutions.len();
+    assert_eq!(n, 151);
+    assert_eq!(run.answers_certified(), n);
+    for first in (0..n).step_by(pelv::study::CHUNK) {
+        let sol = run.solutions[first].as_ref().unwrap();
+        let endurance = &sol.stages[0];
+        assert_eq!(endurance.path, Path::Clarabel, "posture {first}");
+        assert!(
+            endurance.iterations > 0 && endurance.certified,
+            "posture {first}"
+        );
+    }
+    check_study(&c, study, "two-chunk hip sweep");
+}
+
 /// A guess that is wrong (every `<=` row active: every muscle at rest and
 /// every stress at the max) fails its certificate, and the posture,
-/// falling back, gets exactly what Clarabel gives.
+/// falling back, gets Clarabel's answer, polished: certified, with
+/// Clarabel's objectives, and the forces the fast path certifies from a
+/// right guess (the posture 0.05 deg before).
 #[test]
 fn a_wrong_guess_falls_back_to_clarabels_answer() {
     let c = compile("examples/pelvis_hip_flexion.pelv", None);
@@ -201,15 +237,42 @@ fn a_wrong_guess_falls_back_to_clarabels_answer() {
     for (g, w) in got.stages.iter().zip(&want.stages) {
         assert_eq!(g.path, Path::Fallback);
         assert!(
+            g.certified,
+            "stage {}: Clarabel's answer not polished",
+            g.name
+        );
+        assert!(
             agree(g.objective, w.objective),
             "{} vs {}",
             g.objective,
             w.objective
         );
     }
-    for (a, b) in got.forces.iter().zip(&want.forces) {
-        assert!((a - b).abs() <= 1e-6 * b.abs().max(1.0), "{a} N vs {b} N");
+    // The same posture from a right guess, on the fast path.
+    let mut warm = Solvers {
+        fast: true,
+        ..Solvers::default()
+    };
+    solve_posture(&c.model, lay, env_at(29.95), &[], &mut warm, true).unwrap();
+    let right = solve_posture(&c.model, lay, env_at(30.0), &[], &mut warm, true).unwrap();
+    assert!(right.stages.iter().all(|s| s.path == Path::Certified));
+    let most = want.forces.iter().fold(1.0f64, |a, f| a.max(f.abs()));
+    let (mut off_right, mut off_clarabel) = (0.0f64, 0.0f64);
+    for ((a, b), r) in got.forces.iter().zip(&want.forces).zip(&right.forces) {
+        off_right = off_right.max((a - r).abs() / most);
+        off_clarabel = off_clarabel.max((a - b).abs() / most);
     }
+    // Measured: 1.4e-15 of the largest force (284 N) from the fast path's,
+    // 2.0e-5 from Clarabel's, which meets its gap (1e-8) with forces
+    // accurate to about 1e-4 (`solve::stage_settings`).
+    assert!(
+        off_right <= 1e-12,
+        "{off_right:e} of the largest force from the fast path's"
+    );
+    assert!(
+        off_clarabel <= 1e-4,
+        "{off_clarabel:e} of the largest force from Clarabel's"
+    );
     // The fallback leaves the next posture a guess from Clarabel's answer,
     // of the stage's shape.
     assert!(solvers

@@ -235,9 +235,20 @@ fn walk(
 }
 
 /// The next posture's guess from an interior-point answer `(x, s, z)` of
-/// `p` (Clarabel's, at a chunk's first posture): its active set
-/// ([`active_set::from_interior`]) certified at this posture where that
-/// works, an LP's at a vertex ([`vertex`]).
+/// `p` (Clarabel's, at a chunk's first posture): the guess [`polish`]'s
+/// certified answer leaves, or where there is none the active set read
+/// from the point ([`active_set::from_interior`]).
+pub fn from_interior(p: &StageProblem, x: &[f64], s: &[f64], z: &[f64], tries: usize) -> Guess {
+    match polish(p, x, s, z, tries) {
+        Ok(c) => c.next,
+        Err(g) => g,
+    }
+}
+
+/// An interior-point answer `(x, s, z)` of `p` (Clarabel's) made exact:
+/// its active set ([`active_set::from_interior`]) certified at this
+/// posture where that works, an LP's at a vertex ([`vertex`]); where it
+/// does not, the active set read from the point, as a guess.
 ///
 /// An LP's answer is first walked to a vertex from where it is, holding
 /// the rows it guesses active, and solved and repaired there: a vertex's
@@ -247,7 +258,13 @@ fn walk(
 /// Clarabel's own 1.2 ms). The walk's point is only a start; the
 /// certificate decides, and where the vertex fails the face is solved as
 /// before.
-pub fn from_interior(p: &StageProblem, x: &[f64], s: &[f64], z: &[f64], tries: usize) -> Guess {
+pub fn polish(
+    p: &StageProblem,
+    x: &[f64],
+    s: &[f64],
+    z: &[f64],
+    tries: usize,
+) -> Result<Certified, Guess> {
     let g = active_set::from_interior(p, x, s, z);
     let at_vertex = kkt::Prepared::new(p)
         .filter(kkt::Prepared::is_lp)
@@ -263,8 +280,8 @@ pub fn from_interior(p: &StageProblem, x: &[f64], s: &[f64], z: &[f64], tries: u
         });
     let certified = at_vertex.or_else(|| solve(p, &g, MAX_REPAIRS).ok());
     match certified {
-        Some(c) => vertex(p, c, tries).next,
-        None => g,
+        Some(c) => Ok(vertex(p, c, tries)),
+        None => Err(g),
     }
 }
 
