@@ -122,7 +122,7 @@ pub fn item_lines(m: &Model, env: &Env) -> Vec<(String, String)> {
 fn solve(s: &Side<'_>) -> Result<Solution, Vec<Diagnostic>> {
     let mut diags = Vec::new();
     let env = env_for(s.model, s.overrides, &mut diags);
-    let mut solvers = Solvers::default();
+    let mut solvers = Solvers::single(None);
     solve_posture(s.model, s.layout, env, &[], &mut solvers, false).map_err(|f| f.diags)
 }
 

@@ -257,10 +257,7 @@ impl Ctx {
     }
 
     fn solvers(&self) -> pelv::solve::Solvers {
-        pelv::solve::Solvers {
-            max_iter: self.max_iter,
-            ..pelv::solve::Solvers::default()
-        }
+        pelv::solve::Solvers::single(self.max_iter)
     }
 }
 

@@ -69,10 +69,7 @@ type Solved = (Posture, Env, Result<Solution, Failure>);
 
 /// Runs one test: every posture of its sweeps, then every expectation.
 pub fn run_test(model: &Model, lay: &Layout, t: &ModelTest, max_iter: Option<u32>) -> TestResult {
-    let mut solvers = Solvers {
-        max_iter,
-        ..Solvers::default()
-    };
+    let mut solvers = Solvers::single(max_iter);
     let solved: Vec<Solved> = postures(&t.postures, &[])
         .into_iter()
         .map(|p| {

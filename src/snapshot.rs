@@ -49,10 +49,7 @@ pub fn snapshots(
 ) -> Result<Vec<Snapshot>, Vec<Diagnostic>> {
     let mut diags = Vec::new();
     let env = env_for(model, over, &mut diags);
-    let mut solvers = Solvers {
-        max_iter,
-        ..Solvers::default()
-    };
+    let mut solvers = Solvers::single(max_iter);
     let sol =
         solve_posture(model, lay, env.clone(), &[], &mut solvers, false).map_err(|f| f.diags)?;
     let (mut nums, scaled) = posture(model, lay, env, &mut diags);

@@ -121,6 +121,19 @@ pub struct Failure {
     pub solver: bool,
 }
 
+impl Solvers {
+    /// The solvers of one posture (`pelv solve`, `pelv test`, `pelv diff`):
+    /// Clarabel, its LP and QP answers polished, so that a posture solved
+    /// alone gives a study's answer at a chunk's first posture.
+    pub fn single(max_iter: Option<u32>) -> Solvers {
+        Solvers {
+            max_iter,
+            polish: true,
+            ..Solvers::default()
+        }
+    }
+}
+
 pub fn settings() -> DefaultSettings<f64> {
     settings_with(None)
 }
@@ -183,6 +196,10 @@ pub struct Solvers {
     /// Try the certified fast path ([`crate::fast`]) on LP and QP stages
     /// before Clarabel (a study's sweeps).
     pub fast: bool,
+    /// Polish Clarabel's answer of an LP or QP stage ([`crate::fast::polish`])
+    /// and give the certified answer where there is one, as a study does
+    /// at a chunk's first posture (implied by `fast`).
+    pub polish: bool,
     /// Per stage: the active set and answer the fast path starts from.
     pub guesses: Vec<Option<crate::fast::Guess>>,
     /// Stage solves answered by the fast path with a passed certificate.
@@ -843,14 +860,14 @@ fn clarabel_stage(
     // at this posture (an LP's at a vertex), which is the stage's answer,
     // exact, and the next posture's guess. Where that fails, the answer
     // is Clarabel's and the guess its active set.
-    let next = if solvers.fast && p.is_polyhedral() {
+    let next = if (solvers.fast || solvers.polish) && p.is_polyhedral() {
         let tries = solvers.vertex_tries.unwrap_or(crate::fast::VERTEX_TRIES);
         match crate::fast::polish(p, &sol.x, &sol.s, &sol.z, tries) {
             Ok(c) if warning.is_none() => {
                 return certified_answer(c, (sol.iterations, path), idx, solvers);
             }
-            Ok(c) => Some(c.next),
-            Err(g) => Some(g),
+            Ok(c) => solvers.fast.then_some(c.next),
+            Err(g) => solvers.fast.then_some(g),
         }
     } else {
         None

@@ -342,3 +342,59 @@ proptest! {
         check_study(&c, study, &body);
     }
 }
+
+/// A posture solved alone (`pelv solve`, `Solvers::single`) is polished as
+/// a study's first posture is: the worked beam's closed form (m1 160 N, m2
+/// 220 N, docs/worked-example) to 1e-9 N, where Clarabel's own answer is
+/// 1.3e-7 N off; and the pelvis at 30 deg of hip flexion gives the forces
+/// of a study's first posture there.
+#[test]
+fn a_posture_solved_alone_is_polished() {
+    let beam = compile("examples/worked_beam.pelv", None);
+    let lay = beam.layout.as_ref().unwrap();
+    let mut d = Vec::new();
+    let env = pelv::eval::env_for(&beam.model, &[], &mut d);
+    let sol = solve_posture(
+        &beam.model,
+        lay,
+        env,
+        &[],
+        &mut Solvers::single(None),
+        false,
+    )
+    .unwrap();
+    assert!(sol
+        .stages
+        .iter()
+        .all(|s| s.certified && s.path == Path::Clarabel));
+    for (name, want) in [("m1", 160.0), ("m2", 220.0)] {
+        let (e, _) = beam
+            .model
+            .elements
+            .iter()
+            .find(|(_, el)| el.name == name)
+            .unwrap();
+        let got = sol.force(e);
+        assert!(
+            (got - want).abs() <= 1e-9,
+            "{name}: {got} N against {want} N"
+        );
+    }
+
+    let c = pelvis_study("  sweep hip_flexion from 30 deg to 31 deg step 1 deg");
+    let study = c.model.study_by_name("s").unwrap();
+    let lay = c.layout.as_ref().unwrap();
+    let run = pelv::study::run_study(&c.model, lay, study, &[], true, &|| {});
+    let first = run.solutions[0].as_ref().unwrap();
+    let ps = pelv::study::postures(study, &[]);
+    let env = pelv::study::posture_env(&c.model, Some(study), &ps[0], &mut d);
+    let alone = solve_posture(&c.model, lay, env, &[], &mut Solvers::single(None), false).unwrap();
+    assert!(alone.stages.iter().all(|s| s.certified));
+    let most = first.forces.iter().fold(1.0f64, |a, f| a.max(f.abs()));
+    for (a, b) in alone.forces.iter().zip(&first.forces) {
+        assert!(
+            (a - b).abs() <= 1e-9 * most,
+            "{a} N alone, {b} N in the study"
+        );
+    }
+}

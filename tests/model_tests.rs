@@ -170,13 +170,15 @@ fn pelv_diff_names_the_moved_muscle_its_rows_and_the_forces_that_changed() {
     );
     assert!(!out.contains("column `m2`:"), "{out}");
     let sol = out.split("solution:\n").nth(1).unwrap();
-    // the forces that changed most come first
+    // the forces that changed most come first; the changes are the exact
+    // optima's (184.2392703 and 146.3197421 N, as Clarabel finds them at a
+    // gap of 1e-12, where its default 1e-8 gives 184.2391033 and 146.3199532)
     let lines: Vec<&str> = sol.lines().collect();
     assert_eq!(
         lines,
         [
-            "  force `m2`: 220 -> 184.239 N (-35.7609), stress 2.2 -> 1.84239 MPa",
-            "  force `m1`: 160 -> 146.32 N (-13.68), stress 1.6 -> 1.4632 MPa",
+            "  force `m2`: 220 -> 184.239 N (-35.7607), stress 2.2 -> 1.84239 MPa",
+            "  force `m1`: 160 -> 146.32 N (-13.6803), stress 1.6 -> 1.4632 MPa",
         ],
         "{sol}"
     );

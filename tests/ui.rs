@@ -303,7 +303,7 @@ fn solved_text(c: &pelv::check::Compiled) -> Result<(String, Vec<Diagnostic>), S
     let lay = c.layout.as_ref().ok_or("no layout")?;
     let mut diags = Vec::new();
     let env = pelv::eval::env_for(model, &[], &mut diags);
-    let mut solvers = pelv::solve::Solvers::default();
+    let mut solvers = pelv::solve::Solvers::single(None);
     let sol = pelv::solve::solve_posture(model, lay, env.clone(), &[], &mut solvers, false)
         .map_err(|f| {
             format!(

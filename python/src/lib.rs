@@ -461,9 +461,6 @@ fn one_posture(
     if !ds.is_empty() {
         return Err((ds, false));
     }
-    let solvers = pelv::solve::Solvers {
-        max_iter,
-        ..pelv::solve::Solvers::default()
-    };
+    let solvers = pelv::solve::Solvers::single(max_iter);
     Ok((env, solvers))
 }
