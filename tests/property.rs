@@ -397,7 +397,7 @@ fn random_models_solve_in_equilibrium_within_their_bounds() {
         let mut diags = Vec::new();
         let env = pelv::eval::env_for(model, &[], &mut diags);
         prop_assert!(diags.is_empty());
-        match solve_posture(model, lay, env, &[], &mut Solvers::default(), false) {
+        match solve_posture(model, lay, env, &[], &mut Solvers::single(None), false) {
             Err(f) => {
                 let codes: Vec<&str> = f.diags.iter().map(|d| d.code).collect();
                 prop_assert!(
@@ -487,7 +487,7 @@ fn solve_fixture(name: &str) -> Result<pelv::solve::Solution, pelv::solve::Failu
         lay,
         env,
         &[],
-        &mut Solvers::default(),
+        &mut Solvers::single(None),
         false,
     )
 }
