@@ -243,7 +243,7 @@ fn static_optimisation(wrap: bool) -> f64 {
         ];
         let mut diags = Vec::new();
         let env = pelv::eval::env_for(&c.model, &over, &mut diags);
-        let mut solvers = pelv::solve::Solvers::default();
+        let mut solvers = pelv::solve::Solvers::single(None);
         let sol = pelv::solve::solve_posture(&c.model, lay, env, &[], &mut solvers, false)
             .unwrap_or_else(|f| panic!("{:#?}", f.diags));
         for (i, e) in c.model.elements.values().enumerate() {
@@ -261,6 +261,7 @@ fn static_optimisation(wrap: bool) -> f64 {
 #[test]
 fn arm26_static_optimisation_equals_opensims() {
     let worst = static_optimisation(false);
+    eprintln!("largest activation difference: {worst:e}");
     assert!(worst < 1e-6, "largest difference {worst}");
 }
 
@@ -422,6 +423,11 @@ fn hostile_osim_is_a_diagnostic() {
 /// at each pose of tests/fixtures/opensim/<name>.so.json and returns the
 /// largest difference of any muscle activation or actuator control from
 /// OpenSim's StaticOptimization, with the number of values compared.
+/// Solved as `pelv solve` does (polished, certified): the largest
+/// differences (2.3e-5 on gait2392, 1.5e-5 on gait10dof18musc) are muscles
+/// at their 0.01 floor, where the certified answer is on the bound and
+/// OpenSim's optimizer stops 2e-5 above it (Clarabel alone 2.4e-6 above it,
+/// at an objective 5.5e-9 higher than the certified one).
 fn static_optimisation_with_reserves(name: &str) -> (f64, usize) {
     let (osim, _) = fixture(name);
     let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/opensim/");
@@ -459,7 +465,7 @@ fn static_optimisation_with_reserves(name: &str) -> (f64, usize) {
             .collect();
         let mut diags = Vec::new();
         let env = pelv::eval::env_for(&c.model, &over, &mut diags);
-        let mut solvers = pelv::solve::Solvers::default();
+        let mut solvers = pelv::solve::Solvers::single(None);
         let sol = pelv::solve::solve_posture(&c.model, lay, env, &[], &mut solvers, false)
             .unwrap_or_else(|f| panic!("{:#?}", f.diags));
         let want = pose["activations"].as_object().unwrap();
@@ -585,7 +591,7 @@ fn gait2392_with_reserves_runs_a_walk_to_sto() {
                 .collect();
             let mut diags = Vec::new();
             let env = pelv::eval::env_for(&c.model, &over, &mut diags);
-            let mut solvers = pelv::solve::Solvers::default();
+            let mut solvers = pelv::solve::Solvers::single(None);
             pelv::solve::solve_posture(&c.model, lay, env, &[], &mut solvers, false)
                 .unwrap_or_else(|f| panic!("{:#?}", f.diags))
         })

@@ -53,7 +53,7 @@ fn solve_at(c: &Compiled, over: &[(pelv::model::ParamId, f64)]) -> Solution {
     let mut diags = Vec::new();
     let env = pelv::eval::env_for(&c.model, over, &mut diags);
     assert!(diags.is_empty(), "{diags:?}");
-    let sol = solve_posture(&c.model, lay, env, &[], &mut Solvers::default(), false)
+    let sol = solve_posture(&c.model, lay, env, &[], &mut Solvers::single(None), false)
         .unwrap_or_else(|f| panic!("{over:?}: solve failed: {:#?}", f.diags));
     for s in &sol.stages {
         assert_eq!(s.status, "solved", "{over:?}: stage {}", s.name);
