@@ -121,13 +121,14 @@ pub fn solution_table(model: &Model, sol: &Solution) -> String {
     for st in &sol.stages {
         let _ = writeln!(
             s,
-            "stage {:<16} {:?} {:<14} objective {:>12} {:<5} ({} iterations, {:.2} ms)",
+            "stage {:<16} {:?} {:<14} objective {:>12} {:<5} ({} iterations{}, {:.2} ms)",
             st.name,
             st.kind,
             st.status,
             fmt_objective(st.objective),
             st.unit,
             st.iterations,
+            if st.certified { ", certified" } else { "" },
             st.solve_time_s * 1e3
         );
     }

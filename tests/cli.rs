@@ -551,3 +551,31 @@ fn fmt_formats_checks_and_refuses_syntax_errors() {
     assert!(r.stderr.contains("broken.pelv:2:22"), "{}", r.stderr);
     assert_eq!(std::fs::read_to_string(&broken).unwrap(), broken_text);
 }
+
+/// `pelv solve`'s table says which stages' answers passed the certificate
+/// of optimality: the worked beam's LP and QP (polished), not the elbow's
+/// sum of cubes (a power cone, which the certificate does not cover).
+#[test]
+fn the_solve_table_says_certified() {
+    let o = pelv(&["solve", WORKED]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    let stages: Vec<&str> = o
+        .stdout
+        .lines()
+        .filter(|l| l.starts_with("stage "))
+        .collect();
+    assert_eq!(stages.len(), 2, "{}", o.stdout);
+    assert!(
+        stages
+            .iter()
+            .all(|l| l.contains(" iterations, certified, ")),
+        "{stages:?}"
+    );
+    let o = pelv(&["solve", "examples/elbow.pelv"]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    let stage = o.stdout.lines().find(|l| l.starts_with("stage ")).unwrap();
+    assert!(
+        stage.contains("Conic") && !stage.contains("certified"),
+        "{stage}"
+    );
+}
