@@ -29,8 +29,9 @@ pub struct StageOutcome {
     #[serde(skip)]
     pub path: Path,
     /// The answer passed the certificate of optimality of [`crate::fast`]
-    /// (`fast::TOL`): found on the fast path, or in a study polished from
-    /// Clarabel's point ([`crate::fast::polish`]).
+    /// (`fast::TOL`): found on the fast path, or polished from Clarabel's
+    /// point ([`crate::fast::polish`]: a study's first posture or fallback,
+    /// a posture solved alone).
     #[serde(skip)]
     pub certified: bool,
 }
@@ -856,10 +857,11 @@ fn clarabel_stage(
         .with_label("the solver met only its reduced tolerances")
         .with_help("the model may be badly scaled (very different pcsa values or lever arms), or a bound may leave no room, like `max(...) <= 1 * stage`, or `--max-iter` is low")
     });
-    // In a study, Clarabel's answer is polished: its active set certified
-    // at this posture (an LP's at a vertex), which is the stage's answer,
-    // exact, and the next posture's guess. Where that fails, the answer
-    // is Clarabel's and the guess its active set.
+    // Clarabel's answer is polished (in a study, and for a posture solved
+    // alone): its active set certified at this posture (an LP's at a
+    // vertex), which is the stage's answer, exact, and in a study the next
+    // posture's guess. Where that fails, the answer is Clarabel's and the
+    // guess its active set.
     let next = if (solvers.fast || solvers.polish) && p.is_polyhedral() {
         let tries = solvers.vertex_tries.unwrap_or(crate::fast::VERTEX_TRIES);
         match crate::fast::polish(p, &sol.x, &sol.s, &sol.z, tries) {
