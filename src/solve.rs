@@ -29,9 +29,9 @@ pub struct StageOutcome {
     #[serde(skip)]
     pub path: Path,
     /// The answer passed the certificate of optimality of [`crate::fast`]
-    /// (`fast::TOL`): found on the fast path, or polished from Clarabel's
+    /// (`fast::TOL`): found on the fast path, polished from Clarabel's
     /// point ([`crate::fast::polish`]: a study's first posture or fallback,
-    /// a posture solved alone).
+    /// a posture solved alone), or Clarabel's own (a conic stage).
     #[serde(skip)]
     pub certified: bool,
 }
@@ -874,13 +874,18 @@ fn clarabel_stage(
     } else {
         None
     };
+    // Clarabel's own answer, where it is not polished (a cone, or a failed
+    // polish), passes the certificate only if it meets it as it is: a
+    // conic stage is solved to a gap of 1e-11 (`stage_settings`).
+    let certified =
+        status == SolverStatus::Solved && crate::fast::certify::check(p, &sol.x, &sol.z).passed();
     let answer = StageAnswer {
         status,
         x: sol.x.clone(),
         z: sol.z.clone(),
         iterations: sol.iterations,
         path,
-        certified: false,
+        certified,
     };
     if let Some(g) = solvers.guesses.get_mut(idx) {
         *g = next;

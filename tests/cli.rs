@@ -553,8 +553,9 @@ fn fmt_formats_checks_and_refuses_syntax_errors() {
 }
 
 /// `pelv solve`'s table says which stages' answers passed the certificate
-/// of optimality: the worked beam's LP and QP (polished), not the elbow's
-/// sum of cubes (a power cone, which the certificate does not cover).
+/// of optimality: the worked beam's LP and QP (polished) and the elbow's
+/// sum of cubes (a power cone, Clarabel's answer checked as it is; a
+/// wrong answer failing it is tests/fast_solver.rs's).
 #[test]
 fn the_solve_table_says_certified() {
     let o = pelv(&["solve", WORKED]);
@@ -575,7 +576,7 @@ fn the_solve_table_says_certified() {
     assert_eq!(o.code, 0, "{}", o.stderr);
     let stage = o.stdout.lines().find(|l| l.starts_with("stage ")).unwrap();
     assert!(
-        stage.contains("Conic") && !stage.contains("certified"),
+        stage.contains("Conic") && stage.contains(" iterations, certified, "),
         "{stage}"
     );
 }

@@ -80,6 +80,13 @@ fn fresh(c: &Compiled, study: &Study, p: &pelv::study::Posture) -> Option<Soluti
 /// against a fresh Clarabel solve: the same postures fail, and every
 /// stage's objective agrees. Returns the run's (certified, fallbacks).
 fn check_study(c: &Compiled, study: &Study, what: &str) -> (usize, usize) {
+    let (certified, fallbacks, _) = check_study_run(c, study, what);
+    (certified, fallbacks)
+}
+
+/// [`check_study`], and whether every posture that solved has a certified
+/// answer.
+fn check_study_run(c: &Compiled, study: &Study, what: &str) -> (usize, usize, bool) {
     let lay = c.layout.as_ref().unwrap();
     let run = pelv::study::run_study(&c.model, lay, study, &[], true, &|| {});
     let ps = pelv::study::postures(study, &[]);
@@ -108,12 +115,18 @@ fn check_study(c: &Compiled, study: &Study, what: &str) -> (usize, usize) {
             ),
         }
     }
-    (run.certified, run.fallbacks)
+    let solved = run.solutions.iter().filter(|r| r.is_ok()).count();
+    (
+        run.certified,
+        run.fallbacks,
+        run.answers_certified() == solved,
+    )
 }
 
 /// Every posture of every study shipped in examples/ and lib-models/
 /// agrees with a fresh Clarabel solve to 1e-6 relative in every stage's
-/// objective, and the fast path answers some of them.
+/// objective, has a certified answer, and the fast path answers some of
+/// them.
 #[test]
 fn every_shipped_study_agrees_with_fresh_clarabel() {
     let files = common::shipped_models();
@@ -128,7 +141,12 @@ fn every_shipped_study_agrees_with_fresh_clarabel() {
             continue;
         }
         for study in c.model.studies.iter() {
-            let (cert, _) = check_study(&c, study, &format!("{f} study {}", study.name));
+            let what = format!("{f} study {}", study.name);
+            let (cert, _, all) = check_study_run(&c, study, &what);
+            // Every posture that solves has a certified answer: LPs and
+            // QPs on the fast path or polished, cones as Clarabel gives
+            // them at their gap of 1e-11.
+            assert!(all, "{what}: a posture's answer is not certified");
             certified += cert;
             studies += 1;
         }

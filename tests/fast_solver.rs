@@ -544,3 +544,59 @@ fn one_chain_sweeps_certified_answers_agree_with_clarabel() {
         eprintln!("{body}: certified {certified:?} of {}", ps.len() - 1);
     }
 }
+
+/// The certificate covers cone blocks too: the elbow's sum of cubed
+/// activations (a power cone per muscle), solved by Clarabel at the
+/// conic stages' gap of 1e-11 (`solve::stage_settings`), passes; the same
+/// answer with a power cone's multipliers moved out of the dual cone, or
+/// with its point moved off the equilibrium, fails.
+#[test]
+fn a_conic_answer_is_certified_and_a_wrong_one_is_not() {
+    use clarabel::solver::IPSolver;
+    let c = pelv::compile("examples/elbow.pelv", &mut Repo(None));
+    assert!(!c.has_errors(), "{:#?}", c.diags);
+    let lay = c.layout.as_ref().unwrap();
+    let env = pelv::eval::env_for(&c.model, &[], &mut Vec::new());
+    let p = pelv::solve::stage_problem(
+        &c.model,
+        lay,
+        env,
+        StageId(0),
+        &mut pelv::solve::Solvers::default(),
+    )
+    .unwrap();
+    assert_eq!(p.kind, ProblemKind::Conic);
+    let mut sv = clarabel::solver::DefaultSolver::new(
+        &p.p,
+        &p.q,
+        &p.a,
+        &p.b,
+        &pelv::solve::cones(&p),
+        pelv::solve::stage_settings(&p, None),
+    )
+    .unwrap();
+    sv.solve();
+    let (x, z) = (sv.solution.x.clone(), sv.solution.z.clone());
+    let cert = fast::certify::check(&p, &x, &z);
+    assert!(cert.passed(), "{cert:?}");
+    // The first power cone block: its multipliers (u, v, w) with |w| far
+    // above what (u/a)^a (v/(1-a))^(1-a) allows.
+    let first = p.n_zero + p.n_nonneg;
+    let blocks: Vec<&Cone> = p
+        .cones
+        .iter()
+        .filter(|k| !matches!(k, Cone::Zero(_) | Cone::NonNeg(_)))
+        .collect();
+    assert!(
+        matches!(blocks.first(), Some(Cone::Power(_))),
+        "{:?}",
+        p.cones
+    );
+    let mut bad_z = z.clone();
+    bad_z[first + 2] = 10.0 * (1.0 + bad_z[first].abs() + bad_z[first + 1].abs());
+    let cert = fast::certify::check(&p, &x, &bad_z);
+    assert!(cert.dual_sign > 1.0 && !cert.passed(), "{cert:?}");
+    let mut bad_x = x.clone();
+    bad_x[0] += 1e-3;
+    assert!(!fast::certify::check(&p, &bad_x, &z).passed());
+}

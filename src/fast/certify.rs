@@ -1,4 +1,5 @@
-//! The certificate of optimality of a convex QP (an LP when `P = 0`) in
+//! The certificate of optimality of a convex QP (an LP when `P = 0`; with
+//! second-order and power cone blocks, a conic problem) in
 //! Clarabel's form `min ½xᵀPx + qᵀx  s.t.  Ax + s = b`, `s` in `{0}ⁿ⁰ ×
 //! ℝ₊ⁿ¹`: a point is optimal when, with multipliers `z`,
 //!
@@ -8,14 +9,17 @@
 //!   stationarity `‖Px + q + Aᵀz‖∞ <= TOL·(1 + ‖q‖∞ + ‖Px‖∞ + ‖Aᵀz‖∞)`;
 //! - complementarity: `|z_i s_i| <= TOL·(1 + |f|)` on every `<=` row and
 //!   the duality gap `|xᵀPx + qᵀx + bᵀz| <= TOL·(1 + |f|)`, `f` the
-//!   objective.
+//!   objective;
+//! - each cone block: its slacks inside the cone and its multipliers
+//!   inside the dual cone (the allowances of bound and dual feasibility),
+//!   and `|sᵀz| <= TOL·(1 + |f|)` over the block.
 //!
 //! The problem is pelv's scaled one, whose numbers are of order one by
 //! construction, so these mixed absolute/relative tests are meaningful.
 //! The gap bounds how far `f` is from the optimum, so a certified
 //! objective agrees with any other solver's to that solver's accuracy.
 
-use crate::lower::StageProblem;
+use crate::lower::{Cone, StageProblem};
 
 /// The tolerance of every test of the certificate. Right active sets pass
 /// with residuals near 1e-14, wrong ones fail by 1e-6 or more (measured on
@@ -37,6 +41,19 @@ pub struct Certificate {
 }
 
 impl Certificate {
+    /// A certificate that fails every test (a problem of another shape).
+    fn failed(objective: f64) -> Certificate {
+        Certificate {
+            primal: f64::INFINITY,
+            bounds: f64::INFINITY,
+            dual_sign: f64::INFINITY,
+            stationarity: f64::INFINITY,
+            complementarity: f64::INFINITY,
+            gap: f64::INFINITY,
+            objective,
+        }
+    }
+
     pub fn passed(&self) -> bool {
         [
             self.primal,
@@ -49,6 +66,25 @@ impl Certificate {
         .iter()
         .all(|r| *r <= 1.0)
     }
+}
+
+/// How far `v = (v0, v1, ...)` is outside the second-order cone
+/// `v0 >= ‖(v1, ...)‖` (0 inside; the cone is its own dual).
+fn outside_soc(v: &[f64]) -> f64 {
+    let (head, rest) = v.split_first().map_or((0.0, &[][..]), |(h, r)| (*h, r));
+    let norm = rest.iter().map(|x| x * x).sum::<f64>().sqrt();
+    (norm - head).max(0.0)
+}
+
+/// How far `v = (x, y, w)` is outside the power cone `x^a y^(1-a) >= |w|`,
+/// `x, y >= 0` (Clarabel's), or with `dual` outside its dual cone
+/// `(x/a)^a (y/(1-a))^(1-a) >= |w|` (0 inside).
+fn outside_power(v: &[f64], a: f64, dual: bool) -> f64 {
+    let [x, y, w] = [0, 1, 2].map(|i| v.get(i).copied().unwrap_or(f64::NAN));
+    let (x0, y0) = if dual { (x / a, y / (1.0 - a)) } else { (x, y) };
+    let sign = (-x).max(-y).max(0.0);
+    let mean = x0.max(0.0).powf(a) * y0.max(0.0).powf(1.0 - a);
+    sign.max(w.abs() - mean).max(0.0)
 }
 
 fn inf_norm(v: &[f64]) -> f64 {
@@ -114,8 +150,10 @@ pub fn check(p: &StageProblem, x: &[f64], z: &[f64]) -> Certificate {
     let bz: f64 = p.b.iter().zip(z).map(|(a, b)| a * b).sum();
     let objective = 0.5 * xpx + qx;
     let bscale = 1.0 + inf_norm(&p.b);
-    let (eq, ineq) = s.split_at(p.n_zero.min(s.len()));
-    let z_in = z.get(p.n_zero..).unwrap_or(&[]);
+    let (eq, rest) = s.split_at(p.n_zero.min(s.len()));
+    // The `<=` rows only (the cone blocks after them are tested below).
+    let ineq = rest.get(..p.n_nonneg).unwrap_or(rest);
+    let z_in = z.get(p.n_zero..p.n_zero + p.n_nonneg).unwrap_or(&[]);
     let primal = inf_norm(eq) / (TOL * bscale);
     let bounds = ineq.iter().fold(0.0f64, |a, v| a.max(-v)) / (TOL * bscale);
     let dual_sign = z_in.iter().fold(0.0f64, |a, v| a.max(-v)) / (TOL * (1.0 + inf_norm(z)));
@@ -135,6 +173,28 @@ pub fn check(p: &StageProblem, x: &[f64], z: &[f64]) -> Certificate {
         .fold(0.0f64, |a, (s, z)| a.max((s * z).abs()))
         / fscale;
     let gap = (xpx + qx + bz).abs() / fscale;
+    // The second-order and power cone blocks after the `<=` rows: `s` in
+    // the cone, `z` in its dual, `sᵀz = 0` on each block.
+    let (mut bounds, mut dual_sign, mut complementarity) = (bounds, dual_sign, complementarity);
+    let mut at = p.n_zero + p.n_nonneg;
+    for cone in &p.cones {
+        let (Cone::SecondOrder(_) | Cone::Power(_)) = cone else {
+            continue;
+        };
+        let rows = at..at + cone.rows();
+        at += cone.rows();
+        let (Some(sb), Some(zb)) = (s.get(rows.clone()), z.get(rows)) else {
+            return Certificate::failed(objective);
+        };
+        let (out_s, out_z) = match *cone {
+            Cone::Power(a) => (outside_power(sb, a, false), outside_power(zb, a, true)),
+            _ => (outside_soc(sb), outside_soc(zb)),
+        };
+        bounds = bounds.max(out_s / (TOL * bscale));
+        dual_sign = dual_sign.max(out_z / (TOL * (1.0 + inf_norm(z))));
+        let sz: f64 = sb.iter().zip(zb).map(|(a, b)| a * b).sum();
+        complementarity = complementarity.max(sz.abs() / fscale);
+    }
     let finite = |v: f64| if v.is_finite() { v } else { f64::INFINITY };
     Certificate {
         primal: finite(primal),
