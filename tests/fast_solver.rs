@@ -427,7 +427,9 @@ fn an_infeasible_posture_falls_back_and_reports_e0501() {
     );
 }
 
-/// Stage problem `prob` solved by a fresh Clarabel: `(x, s, z, objective)`.
+/// Stage problem `prob` solved by a fresh Clarabel with pelv's settings
+/// for it (`solve::stage_settings`: a conic stage's tighter gap):
+/// `(x, s, z, objective)`.
 fn clarabel_answer(prob: &StageProblem) -> (Vec<f64>, Vec<f64>, Vec<f64>, f64) {
     use clarabel::solver::IPSolver;
     let mut sv = clarabel::solver::DefaultSolver::new(
@@ -436,7 +438,7 @@ fn clarabel_answer(prob: &StageProblem) -> (Vec<f64>, Vec<f64>, Vec<f64>, f64) {
         &prob.a,
         &prob.b,
         &pelv::solve::cones(prob),
-        pelv::solve::settings(),
+        pelv::solve::stage_settings(prob, None),
     )
     .unwrap();
     sv.solve();
@@ -552,7 +554,6 @@ fn one_chain_sweeps_certified_answers_agree_with_clarabel() {
 /// with its point moved off the equilibrium, fails.
 #[test]
 fn a_conic_answer_is_certified_and_a_wrong_one_is_not() {
-    use clarabel::solver::IPSolver;
     let c = pelv::compile("examples/elbow.pelv", &mut Repo(None));
     assert!(!c.has_errors(), "{:#?}", c.diags);
     let lay = c.layout.as_ref().unwrap();
@@ -566,17 +567,7 @@ fn a_conic_answer_is_certified_and_a_wrong_one_is_not() {
     )
     .unwrap();
     assert_eq!(p.kind, ProblemKind::Conic);
-    let mut sv = clarabel::solver::DefaultSolver::new(
-        &p.p,
-        &p.q,
-        &p.a,
-        &p.b,
-        &pelv::solve::cones(&p),
-        pelv::solve::stage_settings(&p, None),
-    )
-    .unwrap();
-    sv.solve();
-    let (x, z) = (sv.solution.x.clone(), sv.solution.z.clone());
+    let (x, _, z, _) = clarabel_answer(&p);
     let cert = fast::certify::check(&p, &x, &z);
     assert!(cert.passed(), "{cert:?}");
     // The first power cone block: its multipliers (u, v, w) with |w| far
