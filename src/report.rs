@@ -36,7 +36,7 @@ pub fn solution_json(model: &Model, sol: &Solution) -> Value {
                 "name": s.name, "kind": s.kind, "status": s.status,
                 "objective": round15(s.objective), "objective_unit": s.unit,
                 "iterations": s.iterations, "solve_time_s": s.solve_time_s,
-                "binding": s.binding,
+                "certified": s.certified, "binding": s.binding,
             })
         })
         .collect();

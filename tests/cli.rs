@@ -580,3 +580,47 @@ fn the_solve_table_says_certified() {
         "{stage}"
     );
 }
+
+/// `pelv run --format json` says per posture and stage whether the answer
+/// was certified, and the study's summary counts agree with those flags:
+/// `answers_certified` the postures whose every stage is certified,
+/// `certified` those answered on the fast path alone (no Clarabel
+/// iteration in any stage).
+#[test]
+fn a_study_says_which_answers_are_certified() {
+    let o = pelv(&[
+        "run",
+        "examples/pelvis_asymmetric_load.pelv",
+        "--study",
+        "asymmetric_load",
+        "--format",
+        "json",
+    ]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    let v: Value = serde_json::from_str(&o.stdout).unwrap();
+    let postures = v["postures"].as_array().expect("a list of postures");
+    assert_eq!(postures.len(), 28);
+    let stages = |p: &Value| p["stages"].as_array().cloned().unwrap_or_default();
+    let all_certified = postures
+        .iter()
+        .filter(|p| {
+            let s = stages(p);
+            s.len() == 2 && s.iter().all(|st| st["certified"] == true)
+        })
+        .count();
+    let fast_only = postures
+        .iter()
+        .filter(|p| {
+            let s = stages(p);
+            s.len() == 2 && s.iter().all(|st| st["iterations"] == 0)
+        })
+        .count();
+    let solver = &v["solver"];
+    assert_eq!(solver["postures"], 28);
+    assert_eq!(solver["answers_certified"], all_certified);
+    assert_eq!(solver["certified"], fast_only);
+    // Every answer is certified; the chunk's first posture is Clarabel's,
+    // polished, so at most 27 come from the fast path alone.
+    assert_eq!(all_certified, 28, "{solver}");
+    assert!(fast_only <= 27 && fast_only > 0, "{solver}");
+}

@@ -185,8 +185,9 @@ fn solve_json_follows_the_cli_contract() {
     assert_eq!(v["params"], serde_json::json!({}));
 
     // stages: name, kind LP|QP, status, objective, iterations, solve_time_s;
-    // pelv adds `objective_unit` (the design says synergy reports 7.4 in MPa²)
-    // and `binding` (the constraints that decide the stage, issue 8).
+    // pelv adds `objective_unit` (the design says synergy reports 7.4 in MPa²),
+    // `certified` (the answer passed the fast path's certificate) and
+    // `binding` (the constraints that decide the stage, issue 8).
     let stages = v["stages"].as_array().expect("stages is a list");
     assert_eq!(stages.len(), 2);
     for s in stages {
@@ -200,10 +201,13 @@ fn solve_json_follows_the_cli_contract() {
                 "objective_unit",
                 "iterations",
                 "solve_time_s",
+                "certified",
                 "binding"
             ])
         );
         assert_eq!(s["status"], "solved");
+        // A posture solved alone is polished: its answer is certified.
+        assert_eq!(s["certified"], true);
         assert!(s["iterations"].as_u64().expect("an integer") > 0);
         let t = num(s, "solve_time_s");
         assert!((0.0..10.0).contains(&t), "solve time {t} s");

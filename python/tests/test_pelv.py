@@ -41,6 +41,8 @@ def test_solve_equals_cli_json(root, cli):
     for row in ref["joints"]:
         assert j.loc[row["name"], "x_n"] == row["x_n"]
     assert list(s.stages.index) == [st["name"] for st in ref["stages"]]
+    # Each stage says its answer passed the certificate of optimality.
+    assert list(s.stages["certified"]) == [True, True]
     assert s.params["hip_flexion"] == pytest.approx(math.radians(30), rel=1e-14)
 
 
