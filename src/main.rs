@@ -827,14 +827,7 @@ fn run_cmd(
     if let Some(b) = &bar {
         b.finish_and_clear();
     }
-    let summary = serde_json::json!({
-        "postures": run.solutions.len(),
-        "certified": run.postures_certified(),
-        "answers_certified": run.answers_certified(),
-        "fell_back": run.postures_fell_back(),
-        "stage_solves_certified": run.certified,
-        "stage_solves_fell_back": run.fallbacks,
-    });
+    let summary = pelv::report::solver_summary(&run);
     let mut code = OK;
     let mut first_failure = true;
     // A warning at one place is printed once, for the first posture that

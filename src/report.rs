@@ -835,6 +835,22 @@ pub fn study_csv(model: &Model, params: &[ParamId], rows: &[Result<Solution, Str
     study_csv_keyed(model, params, rows, None)
 }
 
+/// How a study's postures were answered, the `"solver"` object of `pelv
+/// run --format json` (docs/language.md section 8): postures, those whose
+/// every stage was certified on the fast path (`certified`) or whose every
+/// answer passed the certificate (`answers_certified`), those where a
+/// stage fell back to Clarabel, and the stage solves of each kind.
+pub fn solver_summary(run: &crate::study::StudyRun) -> Value {
+    json!({
+        "postures": run.solutions.len(),
+        "certified": run.postures_certified(),
+        "answers_certified": run.answers_certified(),
+        "fell_back": run.postures_fell_back(),
+        "stage_solves_certified": run.certified,
+        "stage_solves_fell_back": run.fallbacks,
+    })
+}
+
 /// [`study_csv`] with the time or row of each posture first.
 pub fn study_csv_keyed(
     model: &Model,

@@ -124,10 +124,19 @@ def _pandas():
         return None
 
 
+class Columns(dict):
+    """A table as a dict of columns, where pandas is not installed; like a
+    DataFrame it has ``attrs``."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.attrs: Dict[str, Any] = {}
+
+
 def _frame(columns: Dict[str, list], index: Optional[str] = None):
     pd = _pandas()
     if pd is None:
-        return columns
+        return Columns(columns)
     df = pd.DataFrame(columns)
     if index is not None:
         df = df.set_index(index)
@@ -275,7 +284,7 @@ class Model:
 
     def _table(self, call):
         try:
-            text, warns, fail = call()
+            text, warns, fail, solver = call()
         except _pelv.Failure as e:
             _raise(e)
         _warn(warns)
@@ -286,12 +295,17 @@ class Model:
                 PelvWarning,
                 stacklevel=3,
             )
-        return _frame(_read_csv(text))
+        table = _frame(_read_csv(text))
+        table.attrs["solver"] = json.loads(solver)
+        return table
 
     def run(self, study: str, *, max_iter: Optional[int] = None, **params):
         """Runs a study of the model, one row per posture, the columns of
         ``pelv run --study STUDY`` (a failed posture has NaN and its error
-        in ``status``)."""
+        in ``status``). ``attrs["solver"]`` says how the postures were
+        answered, as ``"solver"`` of ``pelv run --format json`` does:
+        ``postures``, ``certified``, ``answers_certified``, ``fell_back``,
+        ``stage_solves_certified``, ``stage_solves_fell_back``."""
         return self._table(lambda: self._m.run(study, _sets(params), max_iter))
 
     def sweep(
@@ -306,7 +320,8 @@ class Model:
         values (the first key outermost), or with ``paired=True`` row i of
         every column as posture i (Monte Carlo samples). Values are floats
         in SI or strings with a unit; other params as keywords. One table,
-        solved in parallel chunks as ``pelv run`` does."""
+        solved in parallel chunks as ``pelv run`` does, with
+        ``attrs["solver"]`` as :meth:`run` has it."""
         names = list(values)
         cols = [[self._si(n, v) for v in values[n]] for n in names]
         return self._table(

@@ -8,7 +8,10 @@ __version__: str
 CHUNK: int
 
 Value = Union[float, int, str]
-Table = Union["pandas.DataFrame", Dict[str, List[Any]]]
+class Columns(Dict[str, List[Any]]):
+    attrs: Dict[str, Any]
+
+Table = Union["pandas.DataFrame", Columns]
 
 class Diagnostic(NamedTuple):
     code: str

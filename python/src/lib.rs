@@ -156,20 +156,22 @@ impl Model {
     }
 
     /// Runs postures of `study` and returns (CSV, warnings of the first
-    /// posture that has each, the first failure's diagnostics), the CSV
-    /// as `pelv run` writes it.
+    /// posture that has each, the first failure's diagnostics, the JSON of
+    /// how the postures were answered), the CSV as `pelv run` writes it and
+    /// the JSON its `"solver"` object.
     fn run_csv(
         &self,
         py: Python<'_>,
         study: &Study,
         ps: &[pelv::study::Posture],
         max_iter: Option<u32>,
-    ) -> PyResult<(String, Vec<Diag>, Vec<Diag>)> {
+    ) -> PyResult<(String, Vec<Diag>, Vec<Diag>, String)> {
         self.no_stage()?;
         let lay = self.layout()?;
         let model = &self.c.model;
-        let (csv, warns, fail) = py.allow_threads(|| {
+        let (csv, warns, fail, solver) = py.allow_threads(|| {
             let run = pelv::study::run_postures(model, lay, study, ps, true, &|| {}, max_iter);
+            let solver = pelv::report::solver_summary(&run).to_string();
             let mut warned: Vec<Diagnostic> = Vec::new();
             let mut first_failure: Vec<Diagnostic> = Vec::new();
             let rows: Vec<Result<pelv::solve::Solution, String>> = run
@@ -205,9 +207,10 @@ impl Model {
                 pelv::report::study_csv_keyed(model, &shown, &rows, key),
                 warned,
                 first_failure,
+                solver,
             )
         });
-        Ok((csv, diags(&self.c, &warns), diags(&self.c, &fail)))
+        Ok((csv, diags(&self.c, &warns), diags(&self.c, &fail), solver))
     }
 }
 
@@ -293,7 +296,8 @@ impl Model {
         }
     }
 
-    /// Runs a declared study: (CSV of `pelv run`, warnings, first failure).
+    /// Runs a declared study: (CSV of `pelv run`, warnings, first failure,
+    /// JSON of how the postures were answered).
     #[pyo3(signature = (study, sets, max_iter=None))]
     fn run(
         &self,
@@ -301,7 +305,7 @@ impl Model {
         study: String,
         sets: Vec<(String, SetVal)>,
         max_iter: Option<u32>,
-    ) -> PyResult<(String, Vec<Diag>, Vec<Diag>)> {
+    ) -> PyResult<(String, Vec<Diag>, Vec<Diag>, String)> {
         let over = self.overrides(sets)?;
         let Some(st) = self.c.model.study_by_name(&study) else {
             let names: Vec<&str> = self
@@ -339,7 +343,7 @@ impl Model {
         grid: bool,
         sets: Vec<(String, SetVal)>,
         max_iter: Option<u32>,
-    ) -> PyResult<(String, Vec<Diag>, Vec<Diag>)> {
+    ) -> PyResult<(String, Vec<Diag>, Vec<Diag>, String)> {
         let over = self.overrides(sets)?;
         let ids = self.overrides(
             names

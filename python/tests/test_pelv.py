@@ -75,6 +75,22 @@ def test_run_equals_cli_csv(root, cli):
     assert len(df) == 9 and (df["status"] == "solved").all()
 
 
+def test_a_table_says_how_its_postures_were_answered(root, cli, monkeypatch):
+    """``attrs["solver"]`` of a study's table is the ``"solver"`` object of
+    ``pelv run --format json``, with pandas and without it."""
+    study = "examples/pelvis_asymmetric_load.pelv"
+    ref = json.loads(cli("run", study, "--study", "asymmetric_load", "--format", "json"))
+    m = pelv.load(str(root / study))
+    df = m.run("asymmetric_load")
+    assert df.attrs["solver"] == ref["solver"]
+    assert df.attrs["solver"]["postures"] == len(df) == 28
+    assert df.attrs["solver"]["answers_certified"] == 28
+    monkeypatch.setattr(pelv, "_pandas", lambda: None)
+    cols = m.run("asymmetric_load")
+    assert isinstance(cols, dict) and len(cols["status"]) == 28
+    assert cols.attrs["solver"] == ref["solver"]
+
+
 def test_sweep_is_the_study(root):
     """A sweep made in Python over the values of a study gives its table,
     digit for digit (the study `hand_load` sweeps 0 N to 150 N by 25 N, values
