@@ -175,3 +175,16 @@ def test_warnings_are_python_warnings(root):
         pelv.load(str(f))
     assert any(issubclass(x.category, pelv.PelvWarning) and "W0002" in str(x.message)
                for x in w)
+
+
+def test_the_readme_example_runs(root, monkeypatch):
+    """The README's Python example, as it is printed, from the repository's
+    root (its paths are relative to it): a study it names must exist."""
+    text = (root / "README.md").read_text()
+    section = text.split("## From Python", 1)[1]
+    code = section.split("```python\n", 1)[1].split("```", 1)[0]
+    monkeypatch.chdir(root)
+    scope: dict = {}
+    exec(compile(code, "README.md", "exec"), scope)
+    assert scope["df"].attrs["solver"]["postures"] == len(scope["df"]) == 13
+    assert scope["p"].A.shape[1] == len(scope["p"].columns)
