@@ -34,6 +34,7 @@ __all__ = [
     "ModelError",
     "SolveError",
     "PelvWarning",
+    "Columns",
 ]
 __version__ = _pelv.__version__
 #: Postures solved with one reused solver (``pelv run``'s chunks): a slice of

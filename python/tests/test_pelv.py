@@ -87,7 +87,8 @@ def test_a_table_says_how_its_postures_were_answered(root, cli, monkeypatch):
     assert df.attrs["solver"]["answers_certified"] == 28
     monkeypatch.setattr(pelv, "_pandas", lambda: None)
     cols = m.run("asymmetric_load")
-    assert isinstance(cols, dict) and len(cols["status"]) == 28
+    assert isinstance(cols, pelv.Columns) and isinstance(cols, dict)
+    assert len(cols["status"]) == 28
     assert cols.attrs["solver"] == ref["solver"]
 
 
