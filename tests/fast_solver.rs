@@ -591,3 +591,54 @@ fn a_conic_answer_is_certified_and_a_wrong_one_is_not() {
     bad_x[0] += 1e-3;
     assert!(!fast::certify::check(&p, &bad_x, &z).passed());
 }
+
+/// A far bound does not loosen the certificate. The worked beam's LP,
+/// certified; then one row that does not bind gets a right side of 1e6
+/// (a ligament's cap of 1000 N where the loads are millinewtons): the
+/// answer is still certified, and a point off equilibrium by 1e-6 is
+/// still refused, as it is without the far bound. Each row's allowance is
+/// the loads' and its own (`fast::certify::Allowance`), not the largest
+/// right side's, which would have let it pass by 1e-3.
+#[test]
+fn a_far_bound_does_not_loosen_the_certificate() {
+    let c = pelv::compile("examples/worked_beam.pelv", &mut Repo(None));
+    assert!(!c.has_errors(), "{:#?}", c.diags);
+    let lay = c.layout.as_ref().unwrap();
+    let env = pelv::eval::env_for(&c.model, &[], &mut Vec::new());
+    let mut p = pelv::solve::stage_problem(
+        &c.model,
+        lay,
+        env,
+        StageId(0),
+        &mut pelv::solve::Solvers::default(),
+    )
+    .unwrap();
+    let (x, s, z, _) = clarabel_answer(&p);
+    let exact = fast::polish(&p, &x, &s, &z, fast::VERTEX_TRIES).expect("certified");
+    let (x, z) = (exact.x, exact.z);
+    // A `<=` row with room and no multiplier.
+    let ax: Vec<f64> = (0..p.b.len())
+        .map(|i| {
+            (0..p.q.len())
+                .map(|j| {
+                    let (s, e) = (p.a.colptr[j], p.a.colptr[j + 1]);
+                    (s..e)
+                        .filter(|k| p.a.rowval[*k] == i)
+                        .map(|k| p.a.nzval[k] * x[j])
+                        .sum::<f64>()
+                })
+                .sum()
+        })
+        .collect();
+    let free = (p.n_zero..p.n_zero + p.n_nonneg)
+        .find(|&i| p.b[i] - ax[i] > 0.1 && z[i] == 0.0)
+        .expect("a row that does not bind");
+    let mut off = x.clone();
+    off[0] += 1e-6;
+    assert!(!fast::certify::check(&p, &off, &z).passed());
+    p.b[free] = 1e6;
+    let cert = fast::certify::check(&p, &x, &z);
+    assert!(cert.passed(), "{cert:?}");
+    let cert = fast::certify::check(&p, &off, &z);
+    assert!(!cert.passed() && cert.primal > 1.0, "{cert:?}");
+}

@@ -121,23 +121,31 @@ fn elbow_hand_weight_1e7_by_set_equals_in_the_file() {
     assert!(rel(biceps, 10.0) < 1e-4, "force ratio {biceps}");
 }
 
-/// Loads from 1e-3 to 1e6 times the default (body_mass 0.075 kg to
-/// 7.5e7 kg) on the pelvis: every decade solves both stages, as the model
-/// with that mass in its file does. Up to the default the answer is the
-/// default's scaled (stage 1 linear, stage 2 quadratic in the load: no
-/// bound binds); above it the ligaments' fixed weight in stage 2 and the
-/// stage-1 cap change the mix, so only the agreement with the file is
-/// asserted there.
+/// Loads from 1e-6 to 1e6 times the default (body_mass 7.5e-5 kg to
+/// 7.5e7 kg) on the pelvis: every decade solves both stages, with a
+/// certified answer, as the model with that mass in its file does. Up to
+/// the default the answer is the default's scaled (stage 1 linear, stage 2
+/// quadratic in the load: no bound binds); above it the ligaments' fixed
+/// weight in stage 2 and the stage-1 cap change the mix, so only the
+/// agreement with the file is asserted there. Below 1e-4 the ligaments'
+/// caps of 1000 N are 1e6 and more in the posture's units: the
+/// certificate's allowances are the loads' and each row's own, not the
+/// largest right side's (at 1e-5 the synergy objective was certified
+/// 5.6e-5 off when they were).
 #[test]
 fn pelvis_loads_six_decades_from_the_default_solve() {
     let file = "examples/pelvis_hip_flexion.pelv";
     let c = compile(file, None);
     let bm = param(&c, "body_mass");
     let default = solve_at(&c, &[]);
-    for k in -3..=6 {
+    for k in -6..=6 {
         let f = 10f64.powi(k);
         let mass = 75.0 * f;
         let by_set = solve_at(&c, &[(bm, mass)]);
+        assert!(
+            by_set.stages.iter().all(|s| s.certified),
+            "body_mass {mass} kg: a stage's answer is not certified"
+        );
         let in_file = compile(
             file,
             Some((

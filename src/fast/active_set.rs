@@ -80,12 +80,14 @@ pub fn repair(f: &Factor, active: &mut [bool], x: &[f64], z: &[f64], batch: bool
     let pr = f.prepared();
     let p = pr.p;
     let ax = pr.a_times(x);
-    let bscale = super::TOL * (1.0 + p.b.iter().fold(0.0f64, |a, v| a.max(v.abs())));
+    let allow = super::certify::Allowance::of(p);
     let zscale = super::TOL * (1.0 + z.iter().fold(0.0f64, |a, v| a.max(v.abs())));
-    // How far `<=` row `k` is violated, in allowances (above 1: violated).
+    // How far `<=` row `k` is violated, in the certificate's allowances
+    // (above 1: violated).
     let violation = |k: usize| {
         let i = p.n_zero + k;
-        (ax.get(i).copied().unwrap_or(0.0) - p.b.get(i).copied().unwrap_or(0.0)) / bscale
+        let b = p.b.get(i).copied().unwrap_or(0.0);
+        (ax.get(i).copied().unwrap_or(0.0) - b) / allow.row(b)
     };
     let mut worst: Option<(usize, f64)> = None;
     for (k, on) in active.iter().enumerate() {

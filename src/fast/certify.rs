@@ -3,8 +3,10 @@
 //! Clarabel's form `min ½xᵀPx + qᵀx  s.t.  Ax + s = b`, `s` in `{0}ⁿ⁰ ×
 //! ℝ₊ⁿ¹`: a point is optimal when, with multipliers `z`,
 //!
-//! - primal residual: `|s_i| <= TOL·(1 + ‖b‖∞)` on the equality rows;
-//! - bound feasibility: `s_i >= -TOL·(1 + ‖b‖∞)` on the `<=` rows;
+//! - primal residual: `|s_i| <= TOL·(1 + ‖b_E‖∞ + |b_i|)` on the equality
+//!   rows, `b_E` their right sides;
+//! - bound feasibility: `s_i >= -TOL·(1 + ‖b_E‖∞ + |b_i|)` on the `<=`
+//!   rows;
 //! - dual feasibility: `z_i >= -TOL·(1 + ‖z‖∞)` on the `<=` rows, and
 //!   stationarity `‖Px + q + Aᵀz‖∞ <= TOL·(1 + ‖q‖∞ + ‖Px‖∞ + ‖Aᵀz‖∞)`;
 //! - complementarity: `|z_i s_i| <= TOL·(1 + |f|)` on every `<=` row and
@@ -14,8 +16,14 @@
 //!   inside the dual cone (the allowances of bound and dual feasibility),
 //!   and `|sᵀz| <= TOL·(1 + |f|)` over the block.
 //!
-//! The problem is pelv's scaled one, whose numbers are of order one by
-//! construction, so these mixed absolute/relative tests are meaningful.
+//! The problem is pelv's scaled one, whose loads are of order one by
+//! construction, so these mixed absolute/relative tests are meaningful. A
+//! bound's right side is the model's number in those units, which need not
+//! be: a ligament's cap of 1000 N is 1e6 where the loads are millinewtons.
+//! So a row's allowance is the loads' (the equality rows') and its own,
+//! not the largest right side's: that cap would otherwise let every
+//! equilibrium row miss by 1e-3 of the loads (measured on the pelvis at
+//! a millionth of its body mass, a synergy objective certified 5.6e-5 off).
 //! The gap bounds how far `f` is from the optimum, so a certified
 //! objective agrees with any other solver's to that solver's accuracy.
 
@@ -91,6 +99,28 @@ fn inf_norm(v: &[f64]) -> f64 {
     v.iter().fold(0.0f64, |a, x| a.max(x.abs()))
 }
 
+/// The slack allowances of `p`'s rows: row `i`'s is
+/// `TOL·(1 + ‖b_E‖∞ + |b_i|)`, `b_E` the equality rows' right sides (the
+/// loads), for the certificate and for the repairs that follow it
+/// ([`super::active_set::repair`]).
+pub struct Allowance {
+    base: f64,
+}
+
+impl Allowance {
+    pub fn of(p: &StageProblem) -> Allowance {
+        let eq = p.b.get(..p.n_zero.min(p.b.len())).unwrap_or(&[]);
+        Allowance {
+            base: 1.0 + inf_norm(eq),
+        }
+    }
+
+    /// Row `i`'s allowance, for its right side `b_i`.
+    pub fn row(&self, b_i: f64) -> f64 {
+        TOL * (self.base + b_i.abs())
+    }
+}
+
 /// `ax += A x` and `atz += Aᵀ z` (CSC), in one pass over `A`.
 fn both_products(
     a: &clarabel::algebra::CscMatrix<f64>,
@@ -149,13 +179,21 @@ pub fn check(p: &StageProblem, x: &[f64], z: &[f64]) -> Certificate {
     let qx: f64 = p.q.iter().zip(x).map(|(a, b)| a * b).sum();
     let bz: f64 = p.b.iter().zip(z).map(|(a, b)| a * b).sum();
     let objective = 0.5 * xpx + qx;
-    let bscale = 1.0 + inf_norm(&p.b);
+    let allow = Allowance::of(p);
+    // Each slack over its row's allowance.
+    let over = |i: usize, v: f64| v / allow.row(p.b.get(i).copied().unwrap_or(0.0));
     let (eq, rest) = s.split_at(p.n_zero.min(s.len()));
     // The `<=` rows only (the cone blocks after them are tested below).
     let ineq = rest.get(..p.n_nonneg).unwrap_or(rest);
     let z_in = z.get(p.n_zero..p.n_zero + p.n_nonneg).unwrap_or(&[]);
-    let primal = inf_norm(eq) / (TOL * bscale);
-    let bounds = ineq.iter().fold(0.0f64, |a, v| a.max(-v)) / (TOL * bscale);
+    let primal = eq
+        .iter()
+        .enumerate()
+        .fold(0.0f64, |a, (i, v)| a.max(over(i, v.abs())));
+    let bounds = ineq
+        .iter()
+        .enumerate()
+        .fold(0.0f64, |a, (k, v)| a.max(over(p.n_zero + k, -v)));
     let dual_sign = z_in.iter().fold(0.0f64, |a, v| a.max(-v)) / (TOL * (1.0 + inf_norm(z)));
     let stat: Vec<f64> = (0..n)
         .map(|i| {
@@ -183,14 +221,16 @@ pub fn check(p: &StageProblem, x: &[f64], z: &[f64]) -> Certificate {
         };
         let rows = at..at + cone.rows();
         at += cone.rows();
-        let (Some(sb), Some(zb)) = (s.get(rows.clone()), z.get(rows)) else {
+        let (Some(sb), Some(zb), Some(bb)) =
+            (s.get(rows.clone()), z.get(rows.clone()), p.b.get(rows))
+        else {
             return Certificate::failed(objective);
         };
         let (out_s, out_z) = match *cone {
             Cone::Power(a) => (outside_power(sb, a, false), outside_power(zb, a, true)),
             _ => (outside_soc(sb), outside_soc(zb)),
         };
-        bounds = bounds.max(out_s / (TOL * bscale));
+        bounds = bounds.max(out_s / allow.row(inf_norm(bb)));
         dual_sign = dual_sign.max(out_z / (TOL * (1.0 + inf_norm(z))));
         let sz: f64 = sb.iter().zip(zb).map(|(a, b)| a * b).sum();
         complementarity = complementarity.max(sz.abs() / fscale);
