@@ -642,3 +642,25 @@ fn a_far_bound_does_not_loosen_the_certificate() {
     let cert = fast::certify::check(&p, &off, &z);
     assert!(!cert.passed() && cert.primal > 1.0, "{cert:?}");
 }
+
+/// A point that is not finite fails the certificate (the maxima its tests
+/// take would pass over a NaN).
+#[test]
+fn a_point_that_is_not_finite_is_not_certified() {
+    let p = min_max_with_free_x2();
+    let (x, s, z, _) = clarabel_answer(&p);
+    let exact = fast::polish(&p, &x, &s, &z, fast::VERTEX_TRIES).expect("certified");
+    let (x, z) = (exact.x, exact.z);
+    assert!(fast::certify::check(&p, &x, &z).passed());
+    for k in [0, x.len() - 1] {
+        let mut bad = x.clone();
+        bad[k] = f64::NAN;
+        assert!(!fast::certify::check(&p, &bad, &z).passed(), "x[{k}] NaN");
+    }
+    let mut bad = z.clone();
+    bad[0] = f64::INFINITY;
+    assert!(
+        !fast::certify::check(&p, &x, &bad).passed(),
+        "z[0] infinite"
+    );
+}

@@ -147,6 +147,10 @@ fn both_products(
 
 /// The certificate of `(x, z)` for `p`.
 pub fn check(p: &StageProblem, x: &[f64], z: &[f64]) -> Certificate {
+    // A maximum passes over NaN, so a point that is not finite fails here.
+    if !x.iter().chain(z).all(|v| v.is_finite()) {
+        return Certificate::failed(f64::NAN);
+    }
     let n = p.q.len();
     // P x from the upper triangle.
     let mut px = vec![0.0; n];
