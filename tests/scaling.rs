@@ -187,3 +187,21 @@ fn posture_scales_follow_the_load_only_far_from_the_default() {
     assert_eq!(f0, 1e7);
     assert!(a0 > 1.0, "activation scale {a0}");
 }
+
+/// A bound that does not bind gives the same answer however far it is: the
+/// symphysis left free by a limit of 1e5 N or of 1e12 N (1e9 in the
+/// posture's units), at 30 degrees of hip flexion. With the certificate's
+/// allowances taken from the largest right side, the far limit let a wrong
+/// synergy answer (0.0983 MPa² against 0.393) pass as certified.
+#[test]
+fn a_far_limit_that_does_not_bind_changes_nothing() {
+    let c = compile("examples/pelvis_hip_flexion.pelv", None);
+    let (hip, limit) = (param(&c, "hip_flexion"), param(&c, "symphysis_limit"));
+    let at = |l: f64| solve_at(&c, &[(hip, 30f64.to_radians()), (limit, l)]);
+    let near = at(1e5);
+    for far in [1e9, 1e12] {
+        let s = at(far);
+        assert!(s.stages.iter().all(|st| st.certified), "limit {far} N");
+        assert_same(&s, &near, 1e-9, &format!("symphysis limit {far} N"));
+    }
+}
