@@ -943,25 +943,37 @@ fn certified_from_stall(
 
 /// The certificate of infeasibility of `p`'s rows, where a solve of them
 /// alone (no objective) finds one: `None` when they are feasible, or when
-/// that solve does not say.
+/// that solve does not say. Where it stops without saying, it is asked once
+/// more without Clarabel's equilibration: on a random model whose muscles
+/// were all capped at 0 N (tests/property.rs) the equilibrated solve
+/// stopped after one iteration (insufficient progress) and the plain one
+/// found the certificate in six.
 fn infeasibility(p: &StageProblem, max_iter: Option<u32>) -> Option<Vec<f64>> {
     let n = p.q.len();
     let zero_p = clarabel::algebra::CscMatrix::<f64>::zeros((n, n));
-    let mut s = DefaultSolver::new(
-        &zero_p,
-        &vec![0.0; n],
-        &p.a,
-        &p.b,
-        &cones(p),
-        stage_settings(p, max_iter),
-    )
-    .ok()?;
-    s.solve();
-    matches!(
-        s.solution.status,
-        SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible
-    )
-    .then(|| s.solution.z.clone())
+    let ask = |settings: DefaultSettings<f64>| -> Option<(SolverStatus, Vec<f64>)> {
+        let mut s =
+            DefaultSolver::new(&zero_p, &vec![0.0; n], &p.a, &p.b, &cones(p), settings).ok()?;
+        s.solve();
+        Some((s.solution.status, s.solution.z.clone()))
+    };
+    let infeasible = |status: SolverStatus| {
+        matches!(
+            status,
+            SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible
+        )
+    };
+    let (status, z) = ask(stage_settings(p, max_iter))?;
+    if infeasible(status) {
+        return Some(z);
+    }
+    if matches!(status, SolverStatus::Solved | SolverStatus::AlmostSolved) {
+        return None;
+    }
+    let mut plain = stage_settings(p, max_iter);
+    plain.equilibrate_enable = false;
+    let (status, z) = ask(plain)?;
+    infeasible(status).then_some(z)
 }
 
 /// The posture's solution from the last stage's answer `x`: forces,
