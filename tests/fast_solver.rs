@@ -427,6 +427,22 @@ fn an_infeasible_posture_falls_back_and_reports_e0501() {
     );
 }
 
+/// The first stage of the model in `file`, lowered at its default posture.
+fn first_stage(file: &str) -> StageProblem {
+    let c = pelv::compile(file, &mut Repo(None));
+    assert!(!c.has_errors(), "{:#?}", c.diags);
+    let lay = c.layout.as_ref().unwrap();
+    let env = pelv::eval::env_for(&c.model, &[], &mut Vec::new());
+    pelv::solve::stage_problem(
+        &c.model,
+        lay,
+        env,
+        StageId(0),
+        &mut pelv::solve::Solvers::default(),
+    )
+    .unwrap()
+}
+
 /// Stage problem `prob` solved by a fresh Clarabel with pelv's settings
 /// for it (`solve::stage_settings`: a conic stage's tighter gap):
 /// `(x, s, z, objective)`.
@@ -554,18 +570,7 @@ fn one_chain_sweeps_certified_answers_agree_with_clarabel() {
 /// with its point moved off the equilibrium, fails.
 #[test]
 fn a_conic_answer_is_certified_and_a_wrong_one_is_not() {
-    let c = pelv::compile("examples/elbow.pelv", &mut Repo(None));
-    assert!(!c.has_errors(), "{:#?}", c.diags);
-    let lay = c.layout.as_ref().unwrap();
-    let env = pelv::eval::env_for(&c.model, &[], &mut Vec::new());
-    let p = pelv::solve::stage_problem(
-        &c.model,
-        lay,
-        env,
-        StageId(0),
-        &mut pelv::solve::Solvers::default(),
-    )
-    .unwrap();
+    let p = first_stage("examples/elbow.pelv");
     assert_eq!(p.kind, ProblemKind::Conic);
     let (x, _, z, _) = clarabel_answer(&p);
     let cert = fast::certify::check(&p, &x, &z);
@@ -601,35 +606,17 @@ fn a_conic_answer_is_certified_and_a_wrong_one_is_not() {
 /// right side's, which would have let it pass by 1e-3.
 #[test]
 fn a_far_bound_does_not_loosen_the_certificate() {
-    let c = pelv::compile("examples/worked_beam.pelv", &mut Repo(None));
-    assert!(!c.has_errors(), "{:#?}", c.diags);
-    let lay = c.layout.as_ref().unwrap();
-    let env = pelv::eval::env_for(&c.model, &[], &mut Vec::new());
-    let mut p = pelv::solve::stage_problem(
-        &c.model,
-        lay,
-        env,
-        StageId(0),
-        &mut pelv::solve::Solvers::default(),
-    )
-    .unwrap();
+    let mut p = first_stage("examples/worked_beam.pelv");
     let (x, s, z, _) = clarabel_answer(&p);
     let exact = fast::polish(&p, &x, &s, &z, fast::VERTEX_TRIES).expect("certified");
     let (x, z) = (exact.x, exact.z);
     // A `<=` row with room and no multiplier.
-    let ax: Vec<f64> = (0..p.b.len())
-        .map(|i| {
-            (0..p.q.len())
-                .map(|j| {
-                    let (s, e) = (p.a.colptr[j], p.a.colptr[j + 1]);
-                    (s..e)
-                        .filter(|k| p.a.rowval[*k] == i)
-                        .map(|k| p.a.nzval[k] * x[j])
-                        .sum::<f64>()
-                })
-                .sum()
-        })
-        .collect();
+    let mut ax = vec![0.0; p.b.len()];
+    for (j, xj) in x.iter().enumerate() {
+        for k in p.a.colptr[j]..p.a.colptr[j + 1] {
+            ax[p.a.rowval[k]] += p.a.nzval[k] * xj;
+        }
+    }
     let free = (p.n_zero..p.n_zero + p.n_nonneg)
         .find(|&i| p.b[i] - ax[i] > 0.1 && z[i] == 0.0)
         .expect("a row that does not bind");
