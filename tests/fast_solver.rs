@@ -651,3 +651,150 @@ fn a_point_that_is_not_finite_is_not_certified() {
         "z[0] infinite"
     );
 }
+
+/// min ½(x0² + 2 x1² + 4 x2²) with a reaction `r` (no weight, no bound):
+/// x0 + x1 + x2 + r = 7 and x0 - r = 1, and 0 <= x <= 3 (columns x0 x1 x2
+/// r; the `<=` rows are the three caps, then the three `x >= 0`, then
+/// `extra`). Eliminating r, 2 x0 + x1 + x2 = 8: unbounded, x0 = 64/19 > 3,
+/// so x0 = 3 and x1 = 4/3, x2 = 2/3 share the rest in inverse proportion
+/// to their weights, and r = 2.
+fn reaction_qp(extra: &[(&[f64], f64)]) -> StageProblem {
+    let mut le: Vec<(&[f64], f64)> = vec![
+        (&[1.0, 0.0, 0.0, 0.0], 3.0),
+        (&[0.0, 1.0, 0.0, 0.0], 3.0),
+        (&[0.0, 0.0, 1.0, 0.0], 3.0),
+        (&[-1.0, 0.0, 0.0, 0.0], 0.0),
+        (&[0.0, -1.0, 0.0, 0.0], 0.0),
+        (&[0.0, 0.0, -1.0, 0.0], 0.0),
+    ];
+    le.extend_from_slice(extra);
+    problem(
+        &[1.0, 2.0, 4.0, 0.0],
+        &[0.0; 4],
+        &[(&[1.0, 1.0, 1.0, 1.0], 7.0), (&[1.0, 0.0, 0.0, -1.0], 1.0)],
+        &le,
+    )
+}
+
+/// The QP above solved through its dual ([`fast::dual::solve`]) from
+/// nothing (multipliers 0): the analytic answer to 1e-12, with the
+/// multiplier of x0's cap the one bound row held, and Clarabel's optimum.
+#[test]
+fn the_dual_gives_the_analytic_answer_of_a_qp_with_a_reaction() {
+    let p = reaction_qp(&[]);
+    let g = guess(&p, &[], vec![0.0; 4]);
+    let c = fast::dual::solve(&p, &g, fast::MAX_REPAIRS).unwrap();
+    assert!(c.certificate.passed());
+    for (x, w) in c.x.iter().zip([3.0, 4.0 / 3.0, 2.0 / 3.0, 2.0]) {
+        assert!((x - w).abs() <= 1e-12, "{:?}", c.x);
+    }
+    let f = 0.5 * (9.0 + 2.0 * 16.0 / 9.0 + 4.0 * 4.0 / 9.0);
+    assert!((c.certificate.objective - f).abs() <= 1e-12 * f);
+    assert!((clarabel_objective(&p) - f).abs() <= 1e-7 * f);
+    assert_eq!(c.next.active, [true, false, false, false, false, false]);
+    // x0's stationarity, x0 + λ1 + λ2 + z = 0, with λ1 = -8/3 from x1's
+    // (2 x1 + λ1 = 0) and λ2 = λ1 from r's (λ1 - λ2 = 0): the cap's
+    // multiplier is 16/3 - 3 = 7/3.
+    assert!((c.z[0] + 8.0 / 3.0).abs() <= 1e-12, "{:?}", c.z);
+    assert!((c.z[1] + 8.0 / 3.0).abs() <= 1e-12, "{:?}", c.z);
+    assert!((c.z[2] - 7.0 / 3.0).abs() <= 1e-12, "{:?}", c.z);
+}
+
+/// The same QP with the reaction bounded, r <= 1.5: the dual first leaves
+/// r free (it was not on its bound), finds r = 2, holds it at 1.5 and
+/// maximises again. Then x0 = 2.5 (the second row) and x1 = 2, x2 = 1
+/// share x1 + x2 = 3; r's multiplier is nonnegative, and Clarabel agrees.
+#[test]
+fn the_dual_holds_a_reaction_that_passes_its_bound() {
+    let p = reaction_qp(&[(&[0.0, 0.0, 0.0, 1.0], 1.5)]);
+    let g = guess(&p, &[], vec![0.0; 4]);
+    let c = fast::dual::solve(&p, &g, fast::MAX_REPAIRS).unwrap();
+    assert!(c.certificate.passed());
+    for (x, w) in c.x.iter().zip([2.5, 2.0, 1.0, 1.5]) {
+        assert!((x - w).abs() <= 1e-12, "{:?}", c.x);
+    }
+    assert!(c.next.active[6], "r's bound is held");
+    assert!(c.z[2 + 6] > 0.0, "{:?}", c.z);
+    let f = 0.5 * (6.25 + 2.0 * 4.0 + 4.0);
+    assert!((c.certificate.objective - f).abs() <= 1e-12 * f);
+    assert!((clarabel_objective(&p) - f).abs() <= 1e-7 * f);
+}
+
+/// A `<=` row on two columns (x0 - x1 <= 0.5) is not a bound: the dual
+/// declines the QP, and the active-set path certifies it as before.
+#[test]
+fn the_dual_declines_a_row_on_two_columns() {
+    let p = reaction_qp(&[(&[1.0, -1.0, 0.0, 0.0], 0.5)]);
+    let g = guess(&p, &[], vec![0.0; 4]);
+    assert!(fast::dual::solve(&p, &g, fast::MAX_REPAIRS).is_none());
+    let c = fast::solve(&p, &g, fast::MAX_REPAIRS).unwrap();
+    assert!(c.certificate.passed());
+    let want = clarabel_objective(&p);
+    assert!((c.certificate.objective - want).abs() <= 1e-7 * want);
+}
+
+/// The pelvis's synergy QP under an axial torque of 40 N*m, from the
+/// guess that -40 N*m leaves (every torque muscle on the other side): a
+/// regime change. Through its dual it is certified with Clarabel's
+/// optimum, where the active-set repairs alone took dozens of one-row
+/// changes on such postures (BENCHMARKS, issue 10).
+#[test]
+fn the_synergy_qp_is_certified_through_its_dual_after_a_regime_change() {
+    let file = root().join("lib-models/pelvis/pelvis.pelv");
+    let c = pelv::compile(file.to_str().unwrap(), &mut Repo(None));
+    assert!(!c.has_errors(), "{:#?}", c.diags);
+    let lay = c.layout.as_ref().unwrap();
+    let torque = c.model.param_by_name("axial_torque").unwrap();
+    let env = |t: f64| pelv::eval::env_for(&c.model, &[(torque, t)], &mut Vec::new());
+    let mut solvers = pelv::solve::Solvers {
+        fast: true,
+        ..Default::default()
+    };
+    pelv::solve::solve_posture(&c.model, lay, env(-40.0), &[], &mut solvers, true).unwrap();
+    let from = solvers.guesses[1].clone().unwrap();
+    let p = pelv::solve::stage_problem(
+        &c.model,
+        lay,
+        env(40.0),
+        StageId(1),
+        &mut pelv::solve::Solvers::default(),
+    )
+    .unwrap();
+    assert_eq!(p.kind, ProblemKind::QP);
+    let d = fast::dual::solve(&p, &from, fast::MAX_REPAIRS).unwrap();
+    let flipped = from
+        .active
+        .iter()
+        .zip(&d.next.active)
+        .filter(|(a, b)| a != b)
+        .count();
+    assert!(d.certificate.passed());
+    let want = clarabel_objective(&p);
+    assert!(
+        (d.certificate.objective - want).abs() <= 1e-6 * want,
+        "{} vs {want}",
+        d.certificate.objective
+    );
+    // A regime change indeed: many bound rows change between the guess and
+    // the answer (40 of the 207 on the pelvis today).
+    assert!(flipped >= 10, "{flipped} rows changed");
+}
+
+/// Linear costs, on a weighted column and on the reaction (q = (1, 0, 0,
+/// 0.5)): the reaction's dual row is then `λ1 - λ2 = -0.5`, an affine set
+/// rather than a subspace. The dual's answer is certified with Clarabel's
+/// optimum.
+#[test]
+fn the_dual_takes_linear_costs() {
+    let mut p = reaction_qp(&[]);
+    p.q = vec![1.0, 0.0, 0.0, 0.5];
+    let g = guess(&p, &[], vec![0.0; 4]);
+    let c = fast::dual::solve(&p, &g, fast::MAX_REPAIRS).unwrap();
+    assert!(c.certificate.passed());
+    let want = clarabel_objective(&p);
+    assert!(
+        (c.certificate.objective - want).abs() <= 1e-7 * want.abs(),
+        "{} vs {want}",
+        c.certificate.objective
+    );
+}

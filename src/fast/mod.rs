@@ -8,8 +8,9 @@
 //! eliminated with their columns; a regularised KKT matrix with iterative
 //! refinement, so a degenerate LP's optimal face or a dependent row does
 //! not make it singular), repairs the guess a few times where rows are
-//! violated or multipliers have the wrong sign ([`active_set`]), and
-//! accepts the answer only if [`certify`] proves it optimal: primal
+//! violated or multipliers have the wrong sign ([`active_set`]), takes a
+//! QP still wrong after a few repairs (a regime change) to its dual where
+//! it has the shape for it ([`dual`]), and accepts the answer only if [`certify`] proves it optimal: primal
 //! residual, bound feasibility, dual feasibility and complementarity, each
 //! to [`certify::TOL`]. Anything else is a rejection, and `solve.rs` then
 //! solves the stage with Clarabel as before: the fast path can make a
@@ -21,6 +22,7 @@
 pub mod active_set;
 pub mod certify;
 pub mod dense;
+pub mod dual;
 pub mod kkt;
 
 pub use active_set::Guess;
@@ -65,6 +67,19 @@ pub const MAX_REPAIRS: usize = 40;
 /// measured, and 6 alone made no QP of the BENCHMARKS sweeps fall back.
 pub const BATCH_REPAIRS: usize = 6;
 
+/// After how many repairs a QP whose guess is still wrong goes to its dual
+/// ([`dual::solve`]), where it has the dual's shape. One or two rows
+/// changing (a smooth sweep) are repaired faster than the dual's setup
+/// (a Householder factorisation and `Nᵀ a_i` for every weighted column,
+/// about 20 µs on the pelvis); a guess wrong after several repairs is a
+/// regime change, where the dual's few Newton steps replace dozens of
+/// repairs. Measured on the three BENCHMARKS sweeps (QP stage time,
+/// one thread, 7 interleaved runs, minimum): after 0 repairs, 50.1 /
+/// 9.2 / 9.2 ms on the fine hip, axial and coarse hip sweeps; after 2,
+/// 40.3 / 6.2 / 7.7; after 4, 36.0 / 6.3 / 7.4; the repairs alone, 38.1 /
+/// 10.0 / 7.5.
+pub const DUAL_AFTER: usize = 4;
+
 /// Solves stage problem `p` from `guess`, repairing it at most
 /// `max_repairs` times, or says why not.
 pub fn solve(p: &StageProblem, guess: &Guess, max_repairs: usize) -> Result<Certified, Rejected> {
@@ -89,12 +104,30 @@ pub fn solve(p: &StageProblem, guess: &Guess, max_repairs: usize) -> Result<Cert
         guess.z.clone()
     };
     let mut last = Rejected::Singular;
-    for repairs in 0..=max_repairs {
-        let Some(f) = kkt::factor(&prep, &active) else {
-            return Err(Rejected::Singular);
+    // A QP of the dual's shape goes to its dual, from the multipliers of
+    // the last guess: where its guess is still wrong after the first
+    // repairs, and where the repairs cannot go on (the reduced system is
+    // singular, or nothing is left to repair).
+    let dual = |active: &[bool], x: &[f64], z: &[f64], repairs: usize| {
+        if prep.is_lp() {
+            return None;
+        }
+        let from = Guess {
+            active: active.to_vec(),
+            x: x.to_vec(),
+            z: z.to_vec(),
+            order: Some(prep.order()),
         };
-        let Some((x, z)) = f.solve_from(&x0, &z0) else {
-            return Err(Rejected::Singular);
+        dual::solve(p, &from, max_repairs).map(|c| Certified {
+            repairs: repairs + 1,
+            ..c
+        })
+    };
+    for repairs in 0..=max_repairs {
+        let Some((f, (x, z))) =
+            kkt::factor(&prep, &active).and_then(|f| f.solve_from(&x0, &z0).map(|xz| (f, xz)))
+        else {
+            return dual(&active, &x0, &z0, repairs).ok_or(Rejected::Singular);
         };
         let cert = certify::check(p, &x, &z);
         if cert.passed() {
@@ -111,9 +144,14 @@ pub fn solve(p: &StageProblem, guess: &Guess, max_repairs: usize) -> Result<Cert
                 repairs,
             });
         }
+        if repairs == DUAL_AFTER {
+            if let Some(c) = dual(&active, &x, &z, repairs) {
+                return Ok(c);
+            }
+        }
         let batch = !prep.is_lp() && repairs < BATCH_REPAIRS;
         if !active_set::repair(&f, &mut active, &x, &z, batch) {
-            return Err(Rejected::Certificate(cert));
+            return dual(&active, &x, &z, repairs).ok_or(Rejected::Certificate(cert));
         }
         x0 = x;
         if !prep.is_lp() {
