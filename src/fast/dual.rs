@@ -47,6 +47,11 @@ struct Bound {
     coef: f64,
 }
 
+/// Column `c`'s bound value in `side`, `none` where it has none.
+fn value(side: &[Option<Bound>], c: usize, none: f64) -> f64 {
+    side.get(c).copied().flatten().map_or(none, |b| b.v)
+}
+
 /// Where a column is: inside its box (free, or `clamp` for a weighted
 /// one) or held at a bound.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -166,19 +171,11 @@ impl Separable {
     }
 
     fn lo_v(&self, c: usize) -> f64 {
-        self.lo
-            .get(c)
-            .copied()
-            .flatten()
-            .map_or(f64::NEG_INFINITY, |b| b.v)
+        value(&self.lo, c, f64::NEG_INFINITY)
     }
 
     fn hi_v(&self, c: usize) -> f64 {
-        self.hi
-            .get(c)
-            .copied()
-            .flatten()
-            .map_or(f64::INFINITY, |b| b.v)
+        value(&self.hi, c, f64::INFINITY)
     }
 
     /// A weighted column whose box is more than a point.
