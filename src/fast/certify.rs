@@ -95,7 +95,8 @@ fn outside_power(v: &[f64], a: f64, dual: bool) -> f64 {
     sign.max(w.abs() - mean).max(0.0)
 }
 
-fn inf_norm(v: &[f64]) -> f64 {
+/// The largest magnitude in `v` (0 for none).
+pub fn inf_norm(v: &[f64]) -> f64 {
     v.iter().fold(0.0f64, |a, x| a.max(x.abs()))
 }
 

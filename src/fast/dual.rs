@@ -613,8 +613,8 @@ fn maximise(
     steps: &mut usize,
 ) -> Option<(Vec<f64>, Point)> {
     let mut pt = evaluate(sep, p, sub, &mu);
-    let scale = 1.0 + sub.nb.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-    let gnorm = |pt: &Point| pt.grad.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    let scale = 1.0 + certify::inf_norm(&sub.nb);
+    let gnorm = |pt: &Point| certify::inf_norm(&pt.grad);
     let (mut settled, mut stalled) = (0, 0);
     let mut best = gnorm(&pt);
     let mut hess: Option<Hessian> = None;
@@ -721,7 +721,7 @@ fn flip(
     lambda: &[f64],
 ) -> Option<(usize, At)> {
     let allow = certify::Allowance::of(p);
-    let zscale = certify::TOL * (1.0 + lambda.iter().fold(0.0f64, |a, v| a.max(v.abs())));
+    let zscale = certify::TOL * (1.0 + certify::inf_norm(lambda));
     let mut worst: Option<(usize, At, f64)> = None;
     for (c, st) in at.iter().enumerate() {
         if sep.weighted(c) || sep.fixed(c) {
