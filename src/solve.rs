@@ -217,6 +217,30 @@ pub struct Solvers {
     /// Per stage: its problem as last lowered, refilled with the numbers
     /// of the next posture ([`lower_stage_in`]).
     pub lowered: Vec<Option<Lowered>>,
+    /// Clarabel's gap and feasibility tolerances for LP and QP stages;
+    /// `None` keeps Clarabel's (1e-8). Where Clarabel cannot reach a
+    /// tighter one, its answer at 1e-8 still counts (its "reduced"
+    /// tolerances). A reference solve that other answers are checked
+    /// against sets it: in a two-stage model, stage 1's optimum at 1e-8
+    /// moves stage 2's bound, and stage 2's optimum by up to 1e-6.
+    pub gap: Option<f64>,
+}
+
+impl Solvers {
+    /// Clarabel's settings for stage `p` ([`stage_settings`], with
+    /// [`Solvers::gap`]).
+    fn settings(&self, p: &StageProblem) -> DefaultSettings<f64> {
+        let mut s = stage_settings(p, self.max_iter);
+        if let (Some(g), false) = (self.gap, p.kind == ProblemKind::Conic) {
+            s.reduced_tol_gap_abs = s.tol_gap_abs;
+            s.reduced_tol_gap_rel = s.tol_gap_rel;
+            s.reduced_tol_feas = s.tol_feas;
+            s.tol_gap_abs = g;
+            s.tol_gap_rel = g;
+            s.tol_feas = g;
+        }
+        s
+    }
 }
 
 fn get_solver<'a>(
@@ -224,7 +248,7 @@ fn get_solver<'a>(
     p: &StageProblem,
     counts: (&mut usize, &mut usize),
     reuse: bool,
-    max_iter: Option<u32>,
+    settings: DefaultSettings<f64>,
 ) -> Result<&'a mut DefaultSolver<f64>, String> {
     let cones = cones(p);
     let can_update = reuse
@@ -239,7 +263,7 @@ fn get_solver<'a>(
         *counts.1 += 1;
     } else {
         *counts.0 += 1;
-        let s = DefaultSolver::new(&p.p, &p.q, &p.a, &p.b, &cones, stage_settings(p, max_iter))
+        let s = DefaultSolver::new(&p.p, &p.q, &p.a, &p.b, &cones, settings)
             .map_err(|e| e.to_string())?;
         *slot = Some(s);
     }
@@ -766,11 +790,12 @@ fn clarabel_stage(
     let brief = solvers.brief;
     let max_iter = solvers.max_iter;
     let vertex_tries = solvers.vertex_tries;
+    let settings = solvers.settings(p);
     let (rb, up) = (&mut solvers.rebuilds, &mut solvers.updates);
     let Some(slot) = solvers.slots.get_mut(idx) else {
         return Clarabel::NoSlot;
     };
-    let solver = match get_solver(slot, p, (rb, up), reuse, max_iter) {
+    let solver = match get_solver(slot, p, (rb, up), reuse, settings) {
         Ok(x) => x,
         Err(e) => {
             return Clarabel::Failed(Failure {

@@ -61,19 +61,38 @@ fn agree_stage(got: &pelv::solve::StageOutcome, want: f64) -> bool {
     agree(got.objective, want) || (got.certified && got.objective == 0.0 && want.abs() <= 1e-8)
 }
 
+/// The reference: Clarabel alone (no fast path, no polish), at a gap of
+/// 1e-10. At its default 1e-8, stage 1's optimum can be 2e-7 high, which
+/// loosens stage 2's bound and moved its optimum by 1.2e-6 at one posture
+/// of a random sweep ([`a_two_stage_reference_is_solved_tightly`]).
 fn fresh(c: &Compiled, study: &Study, p: &pelv::study::Posture) -> Option<Solution> {
     let lay = c.layout.as_ref().unwrap();
     let mut diags = Vec::new();
     let env = pelv::study::posture_env(&c.model, Some(study), p, &mut diags);
-    solve_posture(
-        &c.model,
-        lay,
-        env,
-        &study.bounds,
-        &mut Solvers::default(),
-        false,
-    )
-    .ok()
+    let mut solvers = Solvers {
+        gap: Some(1e-10),
+        ..Solvers::default()
+    };
+    solve_posture(&c.model, lay, env, &study.bounds, &mut solvers, false).ok()
+}
+
+/// A posture of a random sweep (found by `random_pelvis_sweeps_agree_with_
+/// fresh_clarabel`) where Clarabel at its default gap, both stages alone,
+/// gives a synergy optimum of 0.0397119880 against the study's certified
+/// 0.0397120373 (1.2e-6 relative): its endurance optimum was 0.0194502239
+/// against 0.0194502205, which Clarabel at a gap of 1e-12 confirms (on
+/// `--emit clarabel-json`: 0.01945022054, and 0.03971203726 for stage 2
+/// with that bound). With the reference at 1e-10 they agree.
+#[test]
+fn a_two_stage_reference_is_solved_tightly() {
+    let body = "  sweep hip_flexion in [2.5832 deg, 0.3794 deg, -1.8245 deg, -4.0283 deg, -6.2321 deg, -8.4359 deg]\n  sweep axial_torque in [4.881 N*m, -2.884 N*m]";
+    let c = pelvis_study(body);
+    let study = c.model.study_by_name("s").unwrap();
+    check_study(&c, study, body);
+    let ps = pelv::study::postures(study, &[]);
+    let want = fresh(&c, study, &ps[3]).unwrap();
+    let synergy = want.stages[1].objective;
+    assert!((synergy - 0.0397120373).abs() <= 1e-9, "{synergy}");
 }
 
 /// Runs `study` with reuse (the fast path on) and checks every posture
