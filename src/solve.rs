@@ -171,6 +171,26 @@ pub fn stage_settings(p: &StageProblem, max_iter: Option<u32>) -> DefaultSetting
     s
 }
 
+/// [`stage_settings`] with LP and QP stages solved to a gap and
+/// feasibility of `gap` where given ([`Solvers::gap`]), Clarabel's own
+/// tolerances kept as the "reduced" ones it may stop at.
+fn solver_settings(
+    p: &StageProblem,
+    max_iter: Option<u32>,
+    gap: Option<f64>,
+) -> DefaultSettings<f64> {
+    let mut s = stage_settings(p, max_iter);
+    if let (Some(g), false) = (gap, p.kind == ProblemKind::Conic) {
+        s.reduced_tol_gap_abs = s.tol_gap_abs;
+        s.reduced_tol_gap_rel = s.tol_gap_rel;
+        s.reduced_tol_feas = s.tol_feas;
+        s.tol_gap_abs = g;
+        s.tol_gap_rel = g;
+        s.tol_feas = g;
+    }
+    s
+}
+
 /// A conic stage's `AlmostSolved` met Clarabel's default tolerances (the
 /// reduced ones of [`stage_settings`]): it is `solved` as an LP or QP
 /// stage at those tolerances would be.
@@ -217,7 +237,8 @@ pub struct Solvers {
     /// Per stage: its problem as last lowered, refilled with the numbers
     /// of the next posture ([`lower_stage_in`]).
     pub lowered: Vec<Option<Lowered>>,
-    /// Clarabel's gap and feasibility tolerances for LP and QP stages;
+    /// Clarabel's gap and feasibility tolerances for LP and QP stages
+    /// ([`solver_settings`]);
     /// `None` keeps Clarabel's (1e-8). Where Clarabel cannot reach a
     /// tighter one, its answer at 1e-8 still counts (its "reduced"
     /// tolerances). A reference solve that other answers are checked
@@ -226,29 +247,12 @@ pub struct Solvers {
     pub gap: Option<f64>,
 }
 
-impl Solvers {
-    /// Clarabel's settings for stage `p` ([`stage_settings`], with
-    /// [`Solvers::gap`]).
-    fn settings(&self, p: &StageProblem) -> DefaultSettings<f64> {
-        let mut s = stage_settings(p, self.max_iter);
-        if let (Some(g), false) = (self.gap, p.kind == ProblemKind::Conic) {
-            s.reduced_tol_gap_abs = s.tol_gap_abs;
-            s.reduced_tol_gap_rel = s.tol_gap_rel;
-            s.reduced_tol_feas = s.tol_feas;
-            s.tol_gap_abs = g;
-            s.tol_gap_rel = g;
-            s.tol_feas = g;
-        }
-        s
-    }
-}
-
 fn get_solver<'a>(
     slot: &'a mut Option<DefaultSolver<f64>>,
     p: &StageProblem,
     counts: (&mut usize, &mut usize),
     reuse: bool,
-    settings: DefaultSettings<f64>,
+    (max_iter, gap): (Option<u32>, Option<f64>),
 ) -> Result<&'a mut DefaultSolver<f64>, String> {
     let cones = cones(p);
     let can_update = reuse
@@ -263,6 +267,7 @@ fn get_solver<'a>(
         *counts.1 += 1;
     } else {
         *counts.0 += 1;
+        let settings = solver_settings(p, max_iter, gap);
         let s = DefaultSolver::new(&p.p, &p.q, &p.a, &p.b, &cones, settings)
             .map_err(|e| e.to_string())?;
         *slot = Some(s);
@@ -790,12 +795,12 @@ fn clarabel_stage(
     let brief = solvers.brief;
     let max_iter = solvers.max_iter;
     let vertex_tries = solvers.vertex_tries;
-    let settings = solvers.settings(p);
+    let gap = solvers.gap;
     let (rb, up) = (&mut solvers.rebuilds, &mut solvers.updates);
     let Some(slot) = solvers.slots.get_mut(idx) else {
         return Clarabel::NoSlot;
     };
-    let solver = match get_solver(slot, p, (rb, up), reuse, settings) {
+    let solver = match get_solver(slot, p, (rb, up), reuse, (max_iter, gap)) {
         Ok(x) => x,
         Err(e) => {
             return Clarabel::Failed(Failure {

@@ -10,11 +10,12 @@
 //! not make it singular), repairs the guess a few times where rows are
 //! violated or multipliers have the wrong sign ([`active_set`]), takes a
 //! QP still wrong after a few repairs (a regime change) to its dual where
-//! it has the shape for it ([`dual`]), and accepts the answer only if [`certify`] proves it optimal: primal
-//! residual, bound feasibility, dual feasibility and complementarity, each
-//! to [`certify::TOL`]. Anything else is a rejection, and `solve.rs` then
-//! solves the stage with Clarabel as before: the fast path can make a
-//! study faster, never less exact.
+//! it has the shape for it ([`dual`]), and accepts the answer only if
+//! [`certify`] proves it optimal: primal residual, bound feasibility,
+//! dual feasibility and complementarity, each to [`certify::TOL`].
+//! Anything else is a rejection, and `solve.rs` then solves the stage
+//! with Clarabel as before: the fast path can make a study faster, never
+//! less exact.
 //!
 //! The library's single decision point is `solve::solve_posture`; this
 //! module knows nothing of models, only of a lowered [`StageProblem`].
