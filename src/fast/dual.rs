@@ -623,7 +623,8 @@ fn maximise(
             hess = Some(Hessian::new(sep, sub, &pt.inside)?);
         }
         let d = hess.as_ref()?.direction(&pt.grad)?;
-        if dotv(&pt.grad, &d).is_nan() || dotv(&pt.grad, &d) <= 0.0 {
+        let rise = dotv(&pt.grad, &d);
+        if rise.is_nan() || rise <= 0.0 {
             break;
         }
         *steps -= 1;
