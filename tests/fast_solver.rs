@@ -380,6 +380,54 @@ fn the_hip_regime_change_is_certified_from_the_previous_posture() {
     );
 }
 
+/// The axial sweep's regime change near zero torque: from 3 N*m's vertex,
+/// 4 N*m's endurance LP needs a chain of repairs. Joining the violated row
+/// met first on the way from the last vertex (`active_set::Path`) certifies
+/// it; joining the one violated most took it past `MAX_REPAIRS` to
+/// Clarabel. Both postures' stages agree with a fresh Clarabel solve to
+/// 1e-6 relative.
+#[test]
+fn the_axial_regime_change_is_certified_along_the_way_from_the_last_vertex() {
+    let c = pelvis_study("  sweep axial_torque in [3 N*m, 4 N*m]");
+    let study = c.model.study_by_name("s").unwrap();
+    let lay = c.layout.as_ref().unwrap();
+    let ps = pelv::study::postures(study, &[]);
+    assert_eq!(ps.len(), 2);
+    let mut solvers = pelv::solve::Solvers {
+        fast: true,
+        ..Default::default()
+    };
+    for (i, p) in ps.iter().enumerate() {
+        let mut d = Vec::new();
+        let env = pelv::study::posture_env(&c.model, Some(study), p, &mut d);
+        let got = pelv::solve::solve_posture(&c.model, lay, env.clone(), &[], &mut solvers, true)
+            .unwrap();
+        let fresh = pelv::solve::solve_posture(
+            &c.model,
+            lay,
+            env,
+            &[],
+            &mut pelv::solve::Solvers::default(),
+            false,
+        )
+        .unwrap();
+        for (gs, ws) in got.stages.iter().zip(&fresh.stages) {
+            assert!(
+                (gs.objective - ws.objective).abs() <= 1e-6 * ws.objective.abs(),
+                "posture {i} {}: {} vs {}",
+                gs.name,
+                gs.objective,
+                ws.objective
+            );
+        }
+        if i == 1 {
+            let lp = got.stages.first().unwrap();
+            assert_eq!(lp.path, pelv::solve::Path::Certified, "4 N*m {}", lp.name);
+        }
+    }
+    assert_eq!(solvers.fallbacks, 0);
+}
+
 /// A study whose last posture is infeasible (a 500 N*m axial torque with
 /// every muscle's stress capped at 1 MPa): the fast path, guessing from the
 /// posture before, is not certified there, the posture falls back, and

@@ -2,7 +2,7 @@
 //! is below their multiplier), carried from a certified answer to the
 //! next posture, and repaired when the certificate fails.
 
-use super::kkt::Factor;
+use super::kkt::{Factor, Prepared};
 use crate::lower::StageProblem;
 
 /// One flag per `<=` row of a stage (held with equality or not), and the
@@ -75,8 +75,28 @@ pub fn from_interior(p: &StageProblem, x: &[f64], s: &[f64], z: &[f64]) -> Guess
 /// sweeps of 1,001 and 121 postures and the axial one of 81, 374 QP
 /// repairs instead of 466, and none of them fell back (2 did).
 ///
+/// With a [`Path`] (an LP's repairs), the row that joins is not the one
+/// violated most but the one the answer crosses first on its way from the
+/// last posture's vertex to this try's answer, and the path moves on to
+/// where it crossed. Where only the right-hand side moves (a load swept,
+/// as on the axial sweep), that way is a line and this is the parametric
+/// dual simplex: each row joins where the moving vertex meets it, so no
+/// row joins that a row met earlier would have kept satisfied. A held row
+/// with a negative multiplier still leaves by the worst-first rule, once
+/// no row is violated. Measured on the axial sweep of 81 postures: 124
+/// LP repairs and every LP certified, against 137 and the 4 N*m posture
+/// falling back after 40; over the 26 shipped studies and the three
+/// BENCHMARKS sweeps 11 stage solves fell back instead of 19.
+///
 /// Returns false when nothing is violated (the posture then falls back).
-pub fn repair(f: &Factor, active: &mut [bool], x: &[f64], z: &[f64], batch: bool) -> bool {
+pub fn repair(
+    f: &Factor,
+    active: &mut [bool],
+    x: &[f64],
+    z: &[f64],
+    batch: bool,
+    path: Option<&mut Path>,
+) -> bool {
     let pr = f.prepared();
     let p = pr.p;
     let ax = pr.a_times(x);
@@ -100,9 +120,15 @@ pub fn repair(f: &Factor, active: &mut [bool], x: &[f64], z: &[f64], batch: bool
             worst = Some((k, bad));
         }
     }
-    let Some((k, _)) = worst else {
+    let Some((mut k, _)) = worst else {
         return false;
     };
+    if let Some(path) = path {
+        if let Some((first, u)) = path.first(p, active, &ax, &violation) {
+            k = first;
+            path.advance(p, u, &ax);
+        }
+    }
     // A QP's answer is dual feasible first: every held row with a negative
     // multiplier leaves at once (its objective is bounded without them),
     // then violated rows join one at a time, a dual active-set method from
@@ -257,4 +283,65 @@ fn primal_blocking(f: &Factor, active: &[bool], k: usize, ax: &[f64], z: &[f64])
         }
     }
     best.filter(|(_, t, _)| *t < stop).map(|(k2, _, _)| k2)
+}
+
+/// Where an LP's answer is on its way from the last posture's vertex to
+/// this posture's: every `<=` row's slack at the start of the current
+/// segment, whose end is the latest try's answer ([`repair`]).
+#[derive(Clone, Debug)]
+pub struct Path {
+    slack: Vec<f64>,
+}
+
+/// `<=` row `k`'s slack `b_i - a_i x` in `p`, from `ax = A x`.
+fn slack(p: &StageProblem, ax: &[f64], k: usize) -> f64 {
+    let i = p.n_zero + k;
+    p.b.get(i).copied().unwrap_or(0.0) - ax.get(i).copied().unwrap_or(0.0)
+}
+
+impl Path {
+    /// The way starts at `x` (the last posture's answer), with its slacks
+    /// in this posture's problem.
+    pub fn start(pr: &Prepared, x: &[f64]) -> Path {
+        let ax = pr.a_times(x);
+        let slack = (0..pr.p.n_nonneg)
+            .map(|k| slack(pr.p, &ax, k).max(0.0))
+            .collect();
+        Path { slack }
+    }
+
+    /// The row not held and violated at the try's answer (`ax = A x`)
+    /// that the segment from the start crosses first, and how far along
+    /// (0 to 1); on a tie, the one violated most.
+    fn first(
+        &self,
+        p: &StageProblem,
+        active: &[bool],
+        ax: &[f64],
+        violation: &dyn Fn(usize) -> f64,
+    ) -> Option<(usize, f64)> {
+        let mut best: Option<(usize, f64, f64)> = None;
+        for (k, (on, start)) in active.iter().zip(&self.slack).enumerate() {
+            let bad = violation(k);
+            if *on || bad <= 1.0 {
+                continue;
+            }
+            let u = if *start > 0.0 {
+                start / (start - slack(p, ax, k))
+            } else {
+                0.0
+            };
+            if best.is_none_or(|(_, bu, bb)| u < bu || (u == bu && bad > bb)) {
+                best = Some((k, u, bad));
+            }
+        }
+        best.map(|(k, u, _)| (k, u))
+    }
+
+    /// The start moves `u` of the way to the try's answer (`ax = A x`).
+    fn advance(&mut self, p: &StageProblem, u: f64, ax: &[f64]) {
+        for (k, s) in self.slack.iter_mut().enumerate() {
+            *s = (*s + u * (slack(p, ax, k) - *s)).max(0.0);
+        }
+    }
 }

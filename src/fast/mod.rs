@@ -105,6 +105,9 @@ pub fn solve(p: &StageProblem, guess: &Guess, max_repairs: usize) -> Result<Cert
         guess.z.clone()
     };
     let mut last = Rejected::Singular;
+    // An LP's way from the last posture's vertex (active_set::Path), set
+    // out on at its first repair.
+    let mut path: Option<active_set::Path> = None;
     // A QP of the dual's shape goes to its dual, from the multipliers of
     // the last guess: where its guess is still wrong after the first
     // repairs, and where the repairs cannot go on (the reduced system is
@@ -151,7 +154,10 @@ pub fn solve(p: &StageProblem, guess: &Guess, max_repairs: usize) -> Result<Cert
             }
         }
         let batch = !prep.is_lp() && repairs < BATCH_REPAIRS;
-        if !active_set::repair(&f, &mut active, &x, &z, batch) {
+        let way = prep
+            .is_lp()
+            .then(|| &mut *path.get_or_insert_with(|| active_set::Path::start(&prep, &guess.x)));
+        if !active_set::repair(&f, &mut active, &x, &z, batch, way) {
             return dual(&active, &x, &z, repairs).ok_or(Rejected::Certificate(cert));
         }
         x0 = x;
