@@ -253,6 +253,7 @@ fn a_wrong_guess_falls_back_to_clarabels_answer() {
             x: vec![0.0; p.q.len()],
             z: Vec::new(),
             order: None,
+            reduced: None,
         };
         match pelv::fast::solve(&p, &guess, 0) {
             Err(pelv::fast::Rejected::Certificate(cert)) => assert!(!cert.passed()),

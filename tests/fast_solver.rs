@@ -92,6 +92,7 @@ fn guess(p: &StageProblem, active: &[usize], x: Vec<f64>) -> Guess {
         x,
         z: Vec::new(),
         order: None,
+        reduced: None,
     }
 }
 
@@ -141,6 +142,57 @@ fn degenerate_min_max_lp_is_certified_after_pivots() {
     // at once there.
     let again = fast::solve(&p, &c.next, 0).unwrap();
     assert_eq!(again.repairs, 0);
+}
+
+/// A certified answer carries its reduced system to the next posture: where
+/// only the right side moved (a load swept), the first try solves through
+/// the same factors and gives the same answer, to the bit, as a fresh
+/// factorisation; where a matrix entry moved, the factors are made again.
+#[test]
+fn the_next_posture_reuses_the_factors_only_in_the_same_matrices() {
+    let with = |eq: &[f64], rhs: f64| {
+        let mut p = problem(
+            &[0.0; 4],
+            &[0.0, 0.0, 0.0, 1.0],
+            &[(eq, rhs)],
+            &MIN_MAX_ROWS,
+        );
+        p.pattern = 7;
+        p
+    };
+    let p = with(&[1.0, 1.0, 0.0, 0.0], 1.0);
+    let c = fast::solve(&p, &guess(&p, &[0, 1, 5], vec![0.5, 0.5, 0.0, 0.5]), 0).unwrap();
+    let earlier = c.next.reduced.clone().expect("a certified answer's system");
+    let fresh = |p: &StageProblem| {
+        let g = Guess {
+            reduced: None,
+            ..c.next.clone()
+        };
+        fast::solve(p, &g, 0).unwrap()
+    };
+    // The load doubled: the same matrices.
+    let twice = with(&[1.0, 1.0, 0.0, 0.0], 2.0);
+    let pr = fast::kkt::Prepared::with(&twice, c.next.order.as_ref()).unwrap();
+    let f = fast::kkt::factor_reusing(&pr, &c.next.active, Some(&earlier)).unwrap();
+    assert!(f.reuses(&earlier));
+    let got = fast::solve(&twice, &c.next, 0).unwrap();
+    assert!((got.certificate.objective - 1.0).abs() <= 1e-12);
+    assert_eq!(got.x, fresh(&twice).x);
+    assert_eq!(got.z, fresh(&twice).z);
+    // x1 pulls twice as hard: another matrix, the factors are made again.
+    let other = with(&[1.0, 2.0, 0.0, 0.0], 1.0);
+    let pr = fast::kkt::Prepared::with(&other, c.next.order.as_ref()).unwrap();
+    let f = fast::kkt::factor_reusing(&pr, &c.next.active, Some(&earlier)).unwrap();
+    assert!(!f.reuses(&earlier));
+    let got = fast::solve(&other, &c.next, 0).unwrap();
+    assert!((got.certificate.objective - 1.0 / 3.0).abs() <= 1e-12);
+    assert_eq!(got.x, fresh(&other).x);
+    // Another active set in the same matrices: made again as well.
+    let mut active = c.next.active.clone();
+    active[2] = true;
+    let pr = fast::kkt::Prepared::with(&p, c.next.order.as_ref()).unwrap();
+    let f = fast::kkt::factor_reusing(&pr, &active, Some(&earlier)).unwrap();
+    assert!(!f.reuses(&earlier));
 }
 
 /// A couple x0 = x1 with both muscles held at 0 and x2 = 1 carrying the

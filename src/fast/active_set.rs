@@ -17,6 +17,9 @@ pub struct Guess {
     /// The row order of the problem it was certified on, kept while the
     /// sparsity pattern is the same.
     pub order: Option<std::sync::Arc<super::kkt::RowOrder>>,
+    /// The reduced system it was certified with, for a first try in the
+    /// same matrices ([`super::kkt::factor_reusing`]).
+    pub reduced: Option<std::sync::Arc<super::kkt::Reusable>>,
 }
 
 /// The active set of an interior-point answer `(x, s, z)`: a `<=` row is
@@ -39,6 +42,7 @@ pub fn from_interior(p: &StageProblem, x: &[f64], s: &[f64], z: &[f64]) -> Guess
         x: x.to_vec(),
         z: z.to_vec(),
         order: None,
+        reduced: None,
     }
 }
 

@@ -805,6 +805,7 @@ fn certified(
             x: x.clone(),
             z: z.clone(),
             order: guess.order.clone(),
+            reduced: None,
         },
         x,
         z,

@@ -42,6 +42,7 @@
 use super::dense::{Chol, Lu};
 use crate::lower::StageProblem;
 use nalgebra::{DMatrix, DVector};
+use std::sync::Arc;
 
 /// Primal regularisation (scaled units of the problem).
 pub const DELTA: f64 = 1e-9;
@@ -112,9 +113,9 @@ impl RowOrder {
 pub struct Prepared<'a> {
     pub p: &'a StageProblem,
     order: std::sync::Arc<RowOrder>,
-    rval: Vec<f64>,
+    rval: Arc<Vec<f64>>,
     /// `(row, col, value)` of `P`, both triangles.
-    pent: Vec<(usize, usize, f64)>,
+    pent: Arc<Vec<(usize, usize, f64)>>,
 }
 
 impl<'a> Prepared<'a> {
@@ -158,8 +159,8 @@ impl<'a> Prepared<'a> {
         Some(Prepared {
             p,
             order,
-            rval,
-            pent,
+            rval: Arc::new(rval),
+            pent: Arc::new(pent),
         })
     }
 
@@ -267,11 +268,21 @@ pub fn solve_active(pr: &Prepared, active: &[bool], x0: &[f64]) -> Option<(Vec<f
 }
 
 /// The reduced system of one active set, factorised: what
-/// [`Factor::solve`] and [`Factor::direction`] share.
+/// [`Factor::solve`] and [`Factor::direction`] share. The part that
+/// depends only on `A`, `P` and the active set ([`Reduced`]) is shared, so
+/// that the next posture of a sweep whose matrices stay the same (a load
+/// swept) solves its first try through this one's factors
+/// ([`factor_reusing`]).
 pub struct Factor<'a, 'p> {
     pr: &'a Prepared<'p>,
     /// Every column as `alpha + beta * root` for the problem's own `b`.
     sub: Vec<(f64, f64, Option<usize>)>,
+    r: Arc<Reduced>,
+}
+
+/// The reduced system of one active set in the matrices it was made from:
+/// everything of a [`Factor`] but the right side's constants.
+pub struct Reduced {
     /// The substitutions in the order made, to redo them for another
     /// right side.
     steps: Vec<Step>,
@@ -292,6 +303,65 @@ pub struct Factor<'a, 'p> {
     /// term and right side depend on the data).
     ar: DMatrix<f64>,
     lu: Solver,
+    /// Every column's `beta` and root in `alpha + beta * root`.
+    shape: Vec<(f64, Option<usize>)>,
+}
+
+/// A certified posture's [`Reduced`] system and what it was made from (the
+/// row order and `A`'s values in it, `P`'s entries, the active set), for
+/// the next posture's first try ([`factor_reusing`]).
+pub struct Reusable {
+    r: Arc<Reduced>,
+    order: Arc<RowOrder>,
+    rval: Arc<Vec<f64>>,
+    pent: Arc<Vec<(usize, usize, f64)>>,
+    active: Vec<bool>,
+}
+
+impl Reusable {
+    /// Whether this is the reduced system of `active` in `pr`'s matrices.
+    fn fits(&self, pr: &Prepared, active: &[bool]) -> bool {
+        Arc::ptr_eq(&self.order, &pr.order)
+            && self.active == active
+            && self.rval == pr.rval
+            && self.pent == pr.pent
+    }
+}
+
+/// The same system: made from the same matrices and active set.
+impl PartialEq for Reusable {
+    fn eq(&self, other: &Reusable) -> bool {
+        Arc::ptr_eq(&self.order, &other.order)
+            && self.active == other.active
+            && self.rval == other.rval
+            && self.pent == other.pent
+    }
+}
+
+impl std::fmt::Debug for Reusable {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Reusable")
+            .field("roots", &self.r.roots.len())
+            .field("kept", &self.r.kept.len())
+            .finish_non_exhaustive()
+    }
+}
+
+impl std::ops::Deref for Factor<'_, '_> {
+    type Target = Reduced;
+
+    fn deref(&self) -> &Reduced {
+        &self.r
+    }
+}
+
+impl std::fmt::Debug for Reduced {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Reduced")
+            .field("roots", &self.roots.len())
+            .field("kept", &self.kept.len())
+            .finish_non_exhaustive()
+    }
 }
 
 /// Sparse columns: column `a`'s `(row, value)` are
@@ -520,20 +590,47 @@ pub fn reduce<'a, 'p>(pr: &'a Prepared<'p>, active: &[bool], lu: bool) -> Option
         factorise(pr.is_lp(), &dense, &diag, &inv_d, &p_dd, &ar, &dcol)?
     };
     Some(Factor {
+        r: Arc::new(Reduced {
+            steps,
+            roots,
+            pos,
+            kept,
+            eliminated,
+            dense,
+            diag,
+            inv_d,
+            dcol,
+            p_nz,
+            ar,
+            lu,
+            shape: sub.iter().map(|&(_, be, root)| (be, root)).collect(),
+        }),
         pr,
         sub,
-        steps,
-        roots,
-        pos,
-        kept,
-        eliminated,
-        dense,
-        diag,
-        inv_d,
-        dcol,
-        p_nz,
-        ar,
-        lu,
+    })
+}
+
+/// [`factor`], through `earlier`'s factors where it is the reduced system
+/// of the same active set in the same matrices (only the right side's
+/// constants are made again).
+pub fn factor_reusing<'a, 'p>(
+    pr: &'a Prepared<'p>,
+    active: &[bool],
+    earlier: Option<&Reusable>,
+) -> Option<Factor<'a, 'p>> {
+    let Some(r) = earlier.filter(|e| e.fits(pr, active)).map(|e| &e.r) else {
+        return factor(pr, active);
+    };
+    let alpha = alphas(&r.steps, pr, &pr.p.b)?;
+    let sub = alpha
+        .into_iter()
+        .zip(&r.shape)
+        .map(|(al, &(be, root))| (al, be, root))
+        .collect();
+    Some(Factor {
+        pr,
+        sub,
+        r: r.clone(),
     })
 }
 
@@ -655,7 +752,7 @@ fn reduced_hessian(
     tcol: &dyn Fn(usize) -> Option<(usize, f64)>,
 ) -> Vec<(usize, usize, f64)> {
     let mut p_all: Vec<(usize, usize, f64)> = Vec::with_capacity(pr.pent.len());
-    for &(r, c, v) in &pr.pent {
+    for &(r, c, v) in pr.pent.iter() {
         if let (Some((ur, br)), Some((uc, bc))) = (tcol(r), tcol(c)) {
             p_all.push((ur, uc, br * bc * v));
         }
@@ -914,27 +1011,21 @@ impl<'p> Factor<'_, 'p> {
         Some((du, dy))
     }
 
-    /// The substitutions' constants for the right side `b` (the same
-    /// substitutions, redone in order).
-    fn alphas(&self, b: &[f64]) -> Option<Vec<f64>> {
-        let n = self.sub.len();
-        let mut vars = vec![Var::Root; n];
-        for st in &self.steps {
-            let mut c0 = 0.0;
-            for (c, v) in self.pr.row(st.row) {
-                c0 += v * resolve(&mut vars, c).0;
-            }
-            let rhs = b.get(st.row)? - c0;
-            *vars.get_mut(st.k)? = match st.l {
-                None => Var::Fixed(rhs / st.gk),
-                Some((l, gl)) => Var::Dep {
-                    alpha: rhs / st.gk,
-                    beta: -gl / st.gk,
-                    parent: l,
-                },
-            };
+    /// Whether this is `earlier`'s system, its factors reused.
+    pub fn reuses(&self, earlier: &Reusable) -> bool {
+        Arc::ptr_eq(&self.r, &earlier.r)
+    }
+
+    /// This system's factors, the system of `active`, for the next
+    /// posture ([`factor_reusing`]).
+    pub fn reusable(&self, active: &[bool]) -> Reusable {
+        Reusable {
+            r: self.r.clone(),
+            order: self.pr.order.clone(),
+            rval: self.pr.rval.clone(),
+            pent: self.pr.pent.clone(),
+            active: active.to_vec(),
         }
-        Some((0..n).map(|j| resolve(&mut vars, j).0).collect())
     }
 
     /// The answer `(x, z)` from the start `x0`, refined against the
@@ -961,10 +1052,10 @@ impl<'p> Factor<'_, 'p> {
         let alpha = if std::ptr::eq(b, self.pr.p.b.as_slice()) {
             self.sub.iter().map(|s| s.0).collect()
         } else {
-            self.alphas(b)?
+            alphas(&self.steps, self.pr, b)?
         };
         let mut pa = vec![0.0; q.len()];
-        for &(r, c, v) in &self.pr.pent {
+        for &(r, c, v) in self.pr.pent.iter() {
             *pa.get_mut(r)? += v * alpha.get(c)?;
         }
         let mut qr = vec![0.0; nr];
@@ -1172,6 +1263,29 @@ impl<'p> Factor<'_, 'p> {
     }
 }
 
+/// The substitutions' constants for the right side `b`: the substitutions
+/// `steps`, redone in order.
+fn alphas(steps: &[Step], pr: &Prepared, b: &[f64]) -> Option<Vec<f64>> {
+    let n = pr.p.q.len();
+    let mut vars = vec![Var::Root; n];
+    for st in steps {
+        let mut c0 = 0.0;
+        for (c, v) in pr.row(st.row) {
+            c0 += v * resolve(&mut vars, c).0;
+        }
+        let rhs = b.get(st.row)? - c0;
+        *vars.get_mut(st.k)? = match st.l {
+            None => Var::Fixed(rhs / st.gk),
+            Some((l, gl)) => Var::Dep {
+                alpha: rhs / st.gk,
+                beta: -gl / st.gk,
+                parent: l,
+            },
+        };
+    }
+    Some((0..n).map(|j| resolve(&mut vars, j).0).collect())
+}
+
 /// Every row's multiplier: the kept rows' `y`, and the eliminated rows'
 /// from the stationarity `Px + q + Aᵀz = 0` of their columns, resolving a
 /// column with a single unknown multiplier at a time.
@@ -1187,7 +1301,7 @@ fn multipliers(
     let (m, n) = (p.b.len(), p.q.len());
     let mut z = vec![0.0; m];
     let mut g: Vec<f64> = q.to_vec();
-    for &(r, c, v) in &pr.pent {
+    for &(r, c, v) in pr.pent.iter() {
         *g.get_mut(r)? += v * x.get(c)?;
     }
     for (&i, &yi) in kept.iter().zip(y) {

@@ -121,6 +121,7 @@ pub fn solve(p: &StageProblem, guess: &Guess, max_repairs: usize) -> Result<Cert
             x: x.to_vec(),
             z: z.to_vec(),
             order: Some(prep.order()),
+            reduced: None,
         };
         dual::solve(p, &from, max_repairs).map(|c| Certified {
             repairs: repairs + 1,
@@ -128,8 +129,11 @@ pub fn solve(p: &StageProblem, guess: &Guess, max_repairs: usize) -> Result<Cert
         })
     };
     for repairs in 0..=max_repairs {
-        let Some((f, (x, z))) =
-            kkt::factor(&prep, &active).and_then(|f| f.solve_from(&x0, &z0).map(|xz| (f, xz)))
+        // The first try is the last posture's active set: in the same
+        // matrices (a load swept), its factors are the last posture's.
+        let earlier = guess.reduced.as_deref().filter(|_| repairs == 0);
+        let Some((f, (x, z))) = kkt::factor_reusing(&prep, &active, earlier)
+            .and_then(|f| f.solve_from(&x0, &z0).map(|xz| (f, xz)))
         else {
             return dual(&active, &x0, &z0, repairs).ok_or(Rejected::Singular);
         };
@@ -141,6 +145,7 @@ pub fn solve(p: &StageProblem, guess: &Guess, max_repairs: usize) -> Result<Cert
                     x: x.clone(),
                     z: z.clone(),
                     order: Some(prep.order()),
+                    reduced: Some(std::sync::Arc::new(f.reusable(&active))),
                 },
                 x,
                 z,
@@ -194,6 +199,7 @@ pub fn cold(p: &StageProblem, max_repairs: usize) -> Option<Certified> {
         x: vec![0.0; p.q.len()],
         z: Vec::new(),
         order: None,
+        reduced: None,
     };
     solve(p, &start, max_repairs).ok()
 }
@@ -233,19 +239,22 @@ pub fn vertex(p: &StageProblem, c: Certified, tries: usize) -> Certified {
     let Some((active, x)) = walk(&prep, &c.next.active, &c.x, tries) else {
         return c;
     };
-    let Some((x, z)) = kkt::factor(&prep, &active).and_then(|f| f.solve(&x)) else {
+    let Some((f, (x, z))) = kkt::factor(&prep, &active).and_then(|f| f.solve(&x).map(|xz| (f, xz)))
+    else {
         return c;
     };
     let cert = certify::check(p, &x, &z);
     if !cert.passed() {
         return c;
     }
+    let reduced = Some(std::sync::Arc::new(f.reusable(&active)));
     Certified {
         next: Guess {
             active,
             x: x.clone(),
             z: z.clone(),
             order: Some(prep.order()),
+            reduced,
         },
         x,
         z,
@@ -320,6 +329,7 @@ pub fn polish(
                 x,
                 z: Vec::new(),
                 order: Some(prep.order()),
+                reduced: None,
             };
             solve(p, &start, MAX_REPAIRS).ok()
         });
