@@ -347,6 +347,45 @@ fn pelvis_study(body: &str) -> pelv::check::Compiled {
     c
 }
 
+/// Every posture of study `s` in `c`, solved in turn by `solvers` (their
+/// fast path from the posture before) and afresh by Clarabel alone.
+fn fast_and_fresh(
+    c: &pelv::check::Compiled,
+    solvers: &mut pelv::solve::Solvers,
+) -> Vec<(pelv::solve::Solution, pelv::solve::Solution)> {
+    let study = c.model.study_by_name("s").unwrap();
+    let lay = c.layout.as_ref().unwrap();
+    pelv::study::postures(study, &[])
+        .iter()
+        .map(|p| {
+            let mut d = Vec::new();
+            let env = pelv::study::posture_env(&c.model, Some(study), p, &mut d);
+            let got = pelv::solve::solve_posture(&c.model, lay, env.clone(), &[], solvers, true);
+            let fresh = pelv::solve::solve_posture(
+                &c.model,
+                lay,
+                env,
+                &[],
+                &mut pelv::solve::Solvers::default(),
+                false,
+            );
+            (got.unwrap(), fresh.unwrap())
+        })
+        .collect()
+}
+
+/// Stage `gs` of posture `i` has the objective of the fresh solve `ws`, to
+/// 1e-6 relative.
+fn same_objective(i: usize, gs: &pelv::solve::StageOutcome, ws: &pelv::solve::StageOutcome) {
+    assert!(
+        (gs.objective - ws.objective).abs() <= 1e-6 * ws.objective.abs(),
+        "posture {i} {}: {} vs {}",
+        gs.name,
+        gs.objective,
+        ws.objective
+    );
+}
+
 /// The hip sweep's regime change (SWEEP-FLOOR: the stage-1 partition
 /// changes between 5 and 5.5 deg, where one-row repairs wandered): the
 /// min-max LP is certified at every posture after the first from the
@@ -358,36 +397,13 @@ fn pelvis_study(body: &str) -> pelv::check::Compiled {
 #[test]
 fn the_hip_regime_change_is_certified_from_the_previous_posture() {
     let c = pelvis_study("  sweep hip_flexion in [4.5 deg, 5 deg, 5.5 deg, 6 deg]");
-    let study = c.model.study_by_name("s").unwrap();
-    let lay = c.layout.as_ref().unwrap();
-    let ps = pelv::study::postures(study, &[]);
     let mut solvers = pelv::solve::Solvers {
         fast: true,
         ..Default::default()
     };
-    let mut fresh = Vec::new();
-    let mut got = Vec::new();
-    for p in &ps {
-        let mut d = Vec::new();
-        let env = pelv::study::posture_env(&c.model, Some(study), p, &mut d);
-        got.push(
-            pelv::solve::solve_posture(&c.model, lay, env.clone(), &[], &mut solvers, true)
-                .unwrap(),
-        );
-        fresh.push(
-            pelv::solve::solve_posture(
-                &c.model,
-                lay,
-                env,
-                &[],
-                &mut pelv::solve::Solvers::default(),
-                false,
-            )
-            .unwrap(),
-        );
-    }
+    let both = fast_and_fresh(&c, &mut solvers);
     let mut fell_back = 0;
-    for (i, (g, w)) in got.iter().zip(&fresh).enumerate() {
+    for (i, (g, w)) in both.iter().enumerate() {
         assert_eq!(g.stages.len(), 2);
         assert_eq!(g.stages.len(), w.stages.len());
         for (k, (gs, ws)) in g.stages.iter().zip(&w.stages).enumerate() {
@@ -408,24 +424,18 @@ fn the_hip_regime_change_is_certified_from_the_previous_posture() {
             if gs.path == pelv::solve::Path::Fallback {
                 fell_back += 1;
             }
-            assert!(
-                (gs.objective - ws.objective).abs() <= 1e-6 * ws.objective.abs(),
-                "posture {i} {}: {} vs {}",
-                gs.name,
-                gs.objective,
-                ws.objective
-            );
+            same_objective(i, gs, ws);
         }
     }
     assert_eq!(solvers.fallbacks, fell_back);
     // The first posture's QP, if certified from no row held, counts too.
-    let cold = got.first().map_or(0, |g| {
+    let cold = both.first().map_or(0, |(g, _)| {
         g.stages
             .iter()
             .filter(|s| s.path == pelv::solve::Path::Certified)
             .count()
     });
-    assert_eq!(solvers.certified, 2 * (ps.len() - 1) - fell_back + cold);
+    assert_eq!(solvers.certified, 2 * (both.len() - 1) - fell_back + cold);
     eprintln!(
         "hip 4.5-6 deg: {} stage solves certified, {fell_back} fell back",
         solvers.certified
@@ -441,42 +451,19 @@ fn the_hip_regime_change_is_certified_from_the_previous_posture() {
 #[test]
 fn the_axial_regime_change_is_certified_along_the_way_from_the_last_vertex() {
     let c = pelvis_study("  sweep axial_torque in [3 N*m, 4 N*m]");
-    let study = c.model.study_by_name("s").unwrap();
-    let lay = c.layout.as_ref().unwrap();
-    let ps = pelv::study::postures(study, &[]);
-    assert_eq!(ps.len(), 2);
     let mut solvers = pelv::solve::Solvers {
         fast: true,
         ..Default::default()
     };
-    for (i, p) in ps.iter().enumerate() {
-        let mut d = Vec::new();
-        let env = pelv::study::posture_env(&c.model, Some(study), p, &mut d);
-        let got = pelv::solve::solve_posture(&c.model, lay, env.clone(), &[], &mut solvers, true)
-            .unwrap();
-        let fresh = pelv::solve::solve_posture(
-            &c.model,
-            lay,
-            env,
-            &[],
-            &mut pelv::solve::Solvers::default(),
-            false,
-        )
-        .unwrap();
+    let both = fast_and_fresh(&c, &mut solvers);
+    assert_eq!(both.len(), 2);
+    for (i, (got, fresh)) in both.iter().enumerate() {
         for (gs, ws) in got.stages.iter().zip(&fresh.stages) {
-            assert!(
-                (gs.objective - ws.objective).abs() <= 1e-6 * ws.objective.abs(),
-                "posture {i} {}: {} vs {}",
-                gs.name,
-                gs.objective,
-                ws.objective
-            );
-        }
-        if i == 1 {
-            let lp = got.stages.first().unwrap();
-            assert_eq!(lp.path, pelv::solve::Path::Certified, "4 N*m {}", lp.name);
+            same_objective(i, gs, ws);
         }
     }
+    let lp = both[1].0.stages.first().unwrap();
+    assert_eq!(lp.path, pelv::solve::Path::Certified, "4 N*m {}", lp.name);
     assert_eq!(solvers.fallbacks, 0);
 }
 
