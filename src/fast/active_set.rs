@@ -84,8 +84,9 @@ pub fn from_interior(p: &StageProblem, x: &[f64], s: &[f64], z: &[f64]) -> Guess
 /// last posture's vertex to this try's answer, and the path moves on to
 /// where it crossed. Where only the right-hand side moves (a load swept,
 /// as on the axial sweep), that way is a line and this is the parametric
-/// dual simplex: each row joins where the moving vertex meets it, so no
-/// row joins that a row met earlier would have kept satisfied. A held row
+/// dual simplex: each row joins where the moving vertex meets it, not a
+/// row that one met earlier would have kept satisfied (at the pelvis's
+/// degenerate vertices this is a guide, and the certificate decides). A held row
 /// with a negative multiplier still leaves by the worst-first rule, once
 /// no row is violated. Measured on the axial sweep of 81 postures: 124
 /// LP repairs and every LP certified, against 137 and the 4 N*m posture

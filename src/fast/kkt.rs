@@ -321,20 +321,29 @@ pub struct Reusable {
 impl Reusable {
     /// Whether this is the reduced system of `active` in `pr`'s matrices.
     fn fits(&self, pr: &Prepared, active: &[bool]) -> bool {
-        Arc::ptr_eq(&self.order, &pr.order)
-            && self.active == active
-            && self.rval == pr.rval
-            && self.pent == pr.pent
+        self.made_from(&pr.order, &pr.rval, &pr.pent, active)
+    }
+
+    /// Whether it was made from these matrices (the row order and `A`'s
+    /// values in it, `P`'s entries) and active set.
+    fn made_from(
+        &self,
+        order: &Arc<RowOrder>,
+        rval: &[f64],
+        pent: &[(usize, usize, f64)],
+        active: &[bool],
+    ) -> bool {
+        Arc::ptr_eq(&self.order, order)
+            && *self.active == *active
+            && **self.rval == *rval
+            && **self.pent == *pent
     }
 }
 
 /// The same system: made from the same matrices and active set.
 impl PartialEq for Reusable {
     fn eq(&self, other: &Reusable) -> bool {
-        Arc::ptr_eq(&self.order, &other.order)
-            && self.active == other.active
-            && self.rval == other.rval
-            && self.pent == other.pent
+        self.made_from(&other.order, &other.rval, &other.pent, &other.active)
     }
 }
 
@@ -352,15 +361,6 @@ impl std::ops::Deref for Factor<'_, '_> {
 
     fn deref(&self) -> &Reduced {
         &self.r
-    }
-}
-
-impl std::fmt::Debug for Reduced {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Reduced")
-            .field("roots", &self.roots.len())
-            .field("kept", &self.kept.len())
-            .finish_non_exhaustive()
     }
 }
 
