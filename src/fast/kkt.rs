@@ -135,11 +135,15 @@ impl<'a> Prepared<'a> {
             Some(o) => o.clone(),
             None => std::sync::Arc::new(RowOrder::new(p)?),
         };
-        let rval = order
+        // `from` is a permutation of `A`'s places (made so, and `fits`
+        // checks the count), so every place is there; were one not, its
+        // NaN would fail every certificate.
+        let nz = &p.a.nzval;
+        let rval: Vec<f64> = order
             .from
             .iter()
-            .map(|&k| p.a.nzval.get(k).copied())
-            .collect::<Option<Vec<f64>>>()?;
+            .map(|&k| nz.get(k).copied().unwrap_or(f64::NAN))
+            .collect();
         let mut pent = Vec::new();
         for c in 0..n.min(p.p.n) {
             let (s, e) = (*p.p.colptr.get(c)?, *p.p.colptr.get(c + 1)?);
@@ -441,10 +445,12 @@ impl Blocks {
             for t in 0..nk {
                 *c.get_mut(t * nk + t)? = EPS;
             }
+            // Its lower triangle only, which is what the factorisation
+            // reads (a column's entries are in row order, so `t2 <= t1`).
             for (a, &iw) in inv_d.iter().enumerate() {
                 let col = dcol.col(a);
-                for &(t1, v1) in col {
-                    for &(t2, v2) in col {
+                for (k1, &(t1, v1)) in col.iter().enumerate() {
+                    for &(t2, v2) in col.get(..=k1)? {
                         *c.get_mut(t1 * nk + t2)? += v1 * v2 * iw;
                     }
                 }
