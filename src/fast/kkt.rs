@@ -187,6 +187,14 @@ impl<'a> Prepared<'a> {
         cols.iter().copied().zip(vals.iter().copied())
     }
 
+    /// The value of row `i`'s entry at `place` among its entries.
+    fn entry(&self, i: usize, place: usize) -> Option<f64> {
+        let s = *self.order.rowptr.get(i)?;
+        (place < self.row_len(i))
+            .then(|| self.rval.get(s + place).copied())
+            .flatten()
+    }
+
     fn row_len(&self, i: usize) -> usize {
         let s = self.order.rowptr.get(i).copied().unwrap_or(0);
         self.order.rowptr.get(i + 1).copied().unwrap_or(s) - s
@@ -295,6 +303,9 @@ pub struct Reduced {
     pos: Vec<usize>,
     kept: Vec<usize>,
     eliminated: Vec<usize>,
+    /// How the eliminated rows' multipliers are read back, in `order`.
+    readback: Arc<ReadBack>,
+    order: Arc<RowOrder>,
     /// Roots solved densely, and those condensed (with `1 / P_uu`).
     dense: Vec<usize>,
     diag: Vec<usize>,
@@ -316,7 +327,6 @@ pub struct Reduced {
 /// the next posture's first try ([`factor_reusing`]).
 pub struct Reusable {
     r: Arc<Reduced>,
-    order: Arc<RowOrder>,
     rval: Arc<Vec<f64>>,
     pent: Arc<Vec<(usize, usize, f64)>>,
     active: Vec<bool>,
@@ -337,7 +347,7 @@ impl Reusable {
         pent: &[(usize, usize, f64)],
         active: &[bool],
     ) -> bool {
-        Arc::ptr_eq(&self.order, order)
+        Arc::ptr_eq(&self.r.order, order)
             && *self.active == *active
             && **self.rval == *rval
             && **self.pent == *pent
@@ -347,7 +357,7 @@ impl Reusable {
 /// The same system: made from the same matrices and active set.
 impl PartialEq for Reusable {
     fn eq(&self, other: &Reusable) -> bool {
-        self.made_from(&other.order, &other.rval, &other.pent, &other.active)
+        self.made_from(&other.r.order, &other.rval, &other.pent, &other.active)
     }
 }
 
@@ -553,6 +563,17 @@ pub fn factor<'a, 'p>(pr: &'a Prepared<'p>, active: &[bool]) -> Option<Factor<'a
 /// factorisation where `lu` (without it, [`Factor::face_directions`]
 /// works and the solves refuse).
 pub fn reduce<'a, 'p>(pr: &'a Prepared<'p>, active: &[bool], lu: bool) -> Option<Factor<'a, 'p>> {
+    reduce_from(pr, active, lu, None)
+}
+
+/// [`reduce`], with the pieces that depend on the patterns alone taken
+/// from `hint` (an earlier posture's system) where they are the same.
+fn reduce_from<'a, 'p>(
+    pr: &'a Prepared<'p>,
+    active: &[bool],
+    lu: bool,
+    hint: Option<&Reduced>,
+) -> Option<Factor<'a, 'p>> {
     let n = pr.p.q.len();
     // 1. Substitutions from the short held rows.
     let Substituted {
@@ -578,6 +599,12 @@ pub fn reduce<'a, 'p>(pr: &'a Prepared<'p>, active: &[bool], lu: bool) -> Option
         let r = r?;
         Some((*pos.get(r)?, be))
     };
+    // The last posture's read-back where it reads the same rows.
+    let readback =
+        match hint.filter(|h| Arc::ptr_eq(&h.order, &pr.order) && h.eliminated == eliminated) {
+            Some(h) => h.readback.clone(),
+            None => Arc::new(ReadBack::new(pr, &eliminated)?),
+        };
     let p_sum = reduced_hessian(pr, &tcol);
     let ar = kept_rows(pr, &kept, roots.len(), &tcol);
     // 2. Roots whose Hessian is a positive diagonal alone are condensed.
@@ -602,6 +629,8 @@ pub fn reduce<'a, 'p>(pr: &'a Prepared<'p>, active: &[bool], lu: bool) -> Option
             pos,
             kept,
             eliminated,
+            readback,
+            order: pr.order.clone(),
             dense,
             diag,
             inv_d,
@@ -625,7 +654,7 @@ pub fn factor_reusing<'a, 'p>(
     earlier: Option<&Reusable>,
 ) -> Option<Factor<'a, 'p>> {
     let Some(r) = earlier.filter(|e| e.fits(pr, active)).map(|e| &e.r) else {
-        return factor(pr, active);
+        return reduce_from(pr, active, true, earlier.map(|e| &*e.r));
     };
     let alpha = alphas(&r.steps, pr, &pr.p.b)?;
     let sub = alpha
@@ -1027,7 +1056,6 @@ impl<'p> Factor<'_, 'p> {
     pub fn reusable(&self, active: &[bool]) -> Reusable {
         Reusable {
             r: self.r.clone(),
-            order: self.pr.order.clone(),
             rval: self.pr.rval.clone(),
             pent: self.pr.pent.clone(),
             active: active.to_vec(),
@@ -1147,7 +1175,7 @@ impl<'p> Factor<'_, 'p> {
                         .unwrap_or(0.0)
             })
             .collect();
-        let z = multipliers(self.pr, q, &x, &self.kept, &y, &self.eliminated)?;
+        let z = multipliers(self.pr, q, &x, &self.kept, &y, &self.readback)?;
         (x.iter().chain(&z).all(|v| v.is_finite())).then_some((x, z))
     }
 
@@ -1292,20 +1320,103 @@ fn alphas(steps: &[Step], pr: &Prepared, b: &[f64]) -> Option<Vec<f64>> {
     Some((0..n).map(|j| resolve(&mut vars, j).0).collect())
 }
 
+/// How the eliminated rows' multipliers are read back from the
+/// stationarity `Px + q + Aᵀz = 0` of their columns: the order in which
+/// a column with a single unknown multiplier resolves one row at a time.
+/// It depends on the rows' patterns only (the row order and which rows are
+/// eliminated), so the next posture's system, where those are the same,
+/// reads back in the same order without finding it again.
+struct ReadBack {
+    /// `(row, column, the column's place among the row's entries)`, in
+    /// the order solved.
+    order: Vec<(usize, usize, usize)>,
+    /// A cycle of short rows (a couple and two stresses at the max, with
+    /// unequal scales): solved together by least squares, over the columns
+    /// they leave unknown.
+    rest: Vec<usize>,
+    cols: Vec<usize>,
+}
+
+impl ReadBack {
+    fn new(pr: &Prepared, eliminated: &[usize]) -> Option<ReadBack> {
+        let (m, n) = (pr.p.b.len(), pr.p.q.len());
+        // Column -> eliminated rows on it (unknown count and their ids).
+        let mut unknown = vec![0usize; n];
+        for &i in eliminated {
+            for (c, _) in pr.row(i) {
+                *unknown.get_mut(c)? += 1;
+            }
+        }
+        // The rows on each column, flat: column c's are start[c]..start[c + 1].
+        let mut start = vec![0usize; n + 1];
+        for (c, u) in unknown.iter().enumerate() {
+            *start.get_mut(c + 1)? = start.get(c)? + u;
+        }
+        let mut rows_on = vec![0usize; *start.get(n)?];
+        let mut next = start.clone();
+        for &i in eliminated {
+            for (c, _) in pr.row(i) {
+                let at = next.get_mut(c)?;
+                *rows_on.get_mut(*at)? = i;
+                *at += 1;
+            }
+        }
+        let on_col = |c: usize| {
+            rows_on
+                .get(start.get(c).copied().unwrap_or(0)..start.get(c + 1).copied().unwrap_or(0))
+                .unwrap_or(&[])
+        };
+        let mut solved = vec![false; m];
+        let mut queue: Vec<usize> = (0..n).filter(|c| unknown.get(*c) == Some(&1)).collect();
+        let mut order = Vec::with_capacity(eliminated.len());
+        while let Some(c) = queue.pop() {
+            if unknown.get(c) != Some(&1) {
+                continue;
+            }
+            let Some(&i) = on_col(c)
+                .iter()
+                .find(|i| !solved.get(**i).copied().unwrap_or(true))
+            else {
+                continue;
+            };
+            order.push((i, c, pr.row(i).position(|(cc, _)| cc == c)?));
+            *solved.get_mut(i)? = true;
+            for (cc, _) in pr.row(i) {
+                let u = unknown.get_mut(cc)?;
+                *u -= 1;
+                if *u == 1 {
+                    queue.push(cc);
+                }
+            }
+        }
+        let rest: Vec<usize> = eliminated
+            .iter()
+            .copied()
+            .filter(|i| !solved.get(*i).copied().unwrap_or(true))
+            .collect();
+        let cols: Vec<usize> = if rest.is_empty() {
+            Vec::new()
+        } else {
+            (0..n)
+                .filter(|c| unknown.get(*c).is_some_and(|u| *u > 0))
+                .collect()
+        };
+        Some(ReadBack { order, rest, cols })
+    }
+}
+
 /// Every row's multiplier: the kept rows' `y`, and the eliminated rows'
-/// from the stationarity `Px + q + Aᵀz = 0` of their columns, resolving a
-/// column with a single unknown multiplier at a time.
+/// from the stationarity `Px + q + Aᵀz = 0` of their columns, one column
+/// with a single unknown multiplier at a time, in the order of `rb`.
 fn multipliers(
     pr: &Prepared,
     q: &[f64],
     x: &[f64],
     kept: &[usize],
     y: &[f64],
-    eliminated: &[usize],
+    rb: &ReadBack,
 ) -> Option<Vec<f64>> {
-    let p = pr.p;
-    let (m, n) = (p.b.len(), p.q.len());
-    let mut z = vec![0.0; m];
+    let mut z = vec![0.0; pr.p.b.len()];
     let mut g: Vec<f64> = q.to_vec();
     for &(r, c, v) in pr.pent.iter() {
         *g.get_mut(r)? += v * x.get(c)?;
@@ -1316,70 +1427,15 @@ fn multipliers(
             *g.get_mut(c)? += v * yi;
         }
     }
-    // Column -> eliminated rows on it (unknown count and their ids).
-    let mut unknown = vec![0usize; n];
-    for &i in eliminated {
-        for (c, _) in pr.row(i) {
-            *unknown.get_mut(c)? += 1;
-        }
-    }
-    // The rows on each column, flat: column c's are start[c]..start[c + 1].
-    let mut start = vec![0usize; n + 1];
-    for (c, u) in unknown.iter().enumerate() {
-        *start.get_mut(c + 1)? = start.get(c)? + u;
-    }
-    let mut rows_on = vec![0usize; *start.get(n)?];
-    let mut next = start.clone();
-    for &i in eliminated {
-        for (c, _) in pr.row(i) {
-            let at = next.get_mut(c)?;
-            *rows_on.get_mut(*at)? = i;
-            *at += 1;
-        }
-    }
-    let on_col = |c: usize| {
-        rows_on
-            .get(start.get(c).copied().unwrap_or(0)..start.get(c + 1).copied().unwrap_or(0))
-            .unwrap_or(&[])
-    };
-    let mut solved = vec![false; m];
-    let mut queue: Vec<usize> = (0..n).filter(|c| unknown.get(*c) == Some(&1)).collect();
-    let mut left = eliminated.len();
-    while let Some(c) = queue.pop() {
-        if unknown.get(c) != Some(&1) {
-            continue;
-        }
-        let Some(&i) = on_col(c)
-            .iter()
-            .find(|i| !solved.get(**i).copied().unwrap_or(true))
-        else {
-            continue;
-        };
-        let a = pr.row(i).find(|(cc, _)| *cc == c).map(|t| t.1)?;
-        let zi = -g.get(c)? / a;
+    for &(i, c, place) in &rb.order {
+        let zi = -g.get(c)? / pr.entry(i, place)?;
         *z.get_mut(i)? = zi;
-        *solved.get_mut(i)? = true;
-        left -= 1;
         for (cc, v) in pr.row(i) {
             *g.get_mut(cc)? += v * zi;
-            let u = unknown.get_mut(cc)?;
-            *u -= 1;
-            if *u == 1 {
-                queue.push(cc);
-            }
         }
     }
-    if left > 0 {
-        // A cycle of short rows (a couple and two stresses at the max, with
-        // unequal scales): the rest together, by least squares.
-        let rest: Vec<usize> = eliminated
-            .iter()
-            .copied()
-            .filter(|i| !solved.get(*i).copied().unwrap_or(true))
-            .collect();
-        let cols: Vec<usize> = (0..n)
-            .filter(|c| unknown.get(*c).is_some_and(|u| *u > 0))
-            .collect();
+    if !rb.rest.is_empty() {
+        let (rest, cols) = (&rb.rest, &rb.cols);
         let mut mat = DMatrix::<f64>::zeros(cols.len(), rest.len());
         let mut rhs = DVector::<f64>::zeros(cols.len());
         for (a, &c) in cols.iter().enumerate() {
