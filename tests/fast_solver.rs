@@ -147,7 +147,9 @@ fn degenerate_min_max_lp_is_certified_after_pivots() {
 /// A certified answer carries its reduced system to the next posture: where
 /// only the right side moved (a load swept), the first try solves through
 /// the same factors and gives the same answer, to the bit, as a fresh
-/// factorisation; where a matrix entry moved, the factors are made again.
+/// factorisation; where a matrix entry moved, the factors are made again,
+/// and the eliminated rows' read-back order is kept only while the same
+/// rows are eliminated.
 #[test]
 fn the_next_posture_reuses_the_factors_only_in_the_same_matrices() {
     let with = |eq: &[f64], rhs: f64| {
@@ -184,15 +186,21 @@ fn the_next_posture_reuses_the_factors_only_in_the_same_matrices() {
     let pr = fast::kkt::Prepared::with(&other, c.next.order.as_ref()).unwrap();
     let f = fast::kkt::factor_reusing(&pr, &c.next.active, Some(&earlier)).unwrap();
     assert!(!f.reuses(&earlier));
+    // ... but the same rows are eliminated: their multipliers are read
+    // back in the order found before, to the same bits as a fresh system.
+    assert!(f.reads_back_as(&earlier));
     let got = fast::solve(&other, &c.next, 0).unwrap();
     assert!((got.certificate.objective - 1.0 / 3.0).abs() <= 1e-12);
     assert_eq!(got.x, fresh(&other).x);
-    // Another active set in the same matrices: made again as well.
+    assert_eq!(got.z, fresh(&other).z);
+    // Another active set in the same matrices: made again as well, and
+    // where it eliminates another row (x0 >= 0 held too), its read-back.
     let mut active = c.next.active.clone();
-    active[2] = true;
+    active[3] = true;
     let pr = fast::kkt::Prepared::with(&p, c.next.order.as_ref()).unwrap();
     let f = fast::kkt::factor_reusing(&pr, &active, Some(&earlier)).unwrap();
     assert!(!f.reuses(&earlier));
+    assert!(!f.reads_back_as(&earlier));
 }
 
 /// A couple x0 = x1 with both muscles held at 0 and x2 = 1 carrying the

@@ -1051,6 +1051,13 @@ impl<'p> Factor<'_, 'p> {
         Arc::ptr_eq(&self.r, &earlier.r)
     }
 
+    /// Whether this system reads its eliminated rows' multipliers back in
+    /// the order `earlier` found (the same rows eliminated in the same
+    /// row order, whatever the matrices' values).
+    pub fn reads_back_as(&self, earlier: &Reusable) -> bool {
+        Arc::ptr_eq(&self.r.readback, &earlier.r.readback)
+    }
+
     /// This system's factors, the system of `active`, for the next
     /// posture ([`factor_reusing`]).
     pub fn reusable(&self, active: &[bool]) -> Reusable {
