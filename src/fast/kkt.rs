@@ -1130,11 +1130,21 @@ impl<'p> Factor<'_, 'p> {
         let qr = DVector::from_vec(qr);
         let br = DVector::from_vec(br);
         let lp = self.pr.is_lp();
-        let residual = |u: &[f64], y: &[f64]| -> (Vec<f64>, Vec<f64>, f64) {
-            let (uv, yv) = (DVector::from_column_slice(u), DVector::from_column_slice(y));
-            let mut ru = -&qr;
+        let nk = self.kept.len();
+        // The residuals and their products, made once for every step.
+        let (mut uv, mut yv) = (DVector::<f64>::zeros(nr), DVector::<f64>::zeros(nk));
+        let (mut ru, mut ry) = (DVector::<f64>::zeros(nr), DVector::<f64>::zeros(nk));
+        let (mut aty, mut au) = (DVector::<f64>::zeros(nr), DVector::<f64>::zeros(nk));
+        let mut pu = vec![0.0; if lp { 0 } else { nr }];
+        // `ru = -qr - P_r u - A_rᵀ y` and `ry = br - A_r u`, and the
+        // largest of them.
+        let mut residual = |u: &[f64], y: &[f64], ru: &mut DVector<f64>, ry: &mut DVector<f64>| {
+            uv.copy_from_slice(u);
+            yv.copy_from_slice(y);
+            ru.copy_from(&qr);
+            ru.neg_mut();
             if !lp {
-                let mut pu = vec![0.0; u.len()];
+                pu.iter_mut().for_each(|e| *e = 0.0);
                 for &(r, c, v) in &self.p_nz {
                     if let (Some(e), Some(uc)) = (pu.get_mut(r), u.get(c)) {
                         *e += v * uc;
@@ -1144,17 +1154,18 @@ impl<'p> Factor<'_, 'p> {
                     *e -= p;
                 }
             }
-            ru -= self.ar.tr_mul(&yv);
-            let ry = &br - &self.ar * &uv;
-            let big = ru
-                .iter()
+            self.ar.tr_mul_to(&yv, &mut aty);
+            *ru -= &aty;
+            self.ar.mul_to(&uv, &mut au);
+            ry.copy_from(&br);
+            *ry -= &au;
+            ru.iter()
                 .chain(ry.iter())
-                .fold(0.0f64, |a, v| a.max(v.abs()));
-            (ru.data.into(), ry.data.into(), big)
+                .fold(0.0f64, |a, v| a.max(v.abs()))
         };
         let mut prev = f64::INFINITY;
         for _ in 0..REFINE {
-            let (ru, ry, big) = residual(&u, &y);
+            let big = residual(&u, &y, &mut ru, &mut ry);
             if !big.is_finite() {
                 return None;
             }
@@ -1162,7 +1173,7 @@ impl<'p> Factor<'_, 'p> {
                 break;
             }
             prev = big;
-            let (du, dy) = self.step(&ru, &ry)?;
+            let (du, dy) = self.step(ru.as_slice(), ry.as_slice())?;
             for (a, d) in u.iter_mut().zip(&du) {
                 *a += d;
             }

@@ -390,7 +390,7 @@ fn linear_bound(
         span: bd.span,
         kind,
     };
-    let entries = vec![(col, sign * coef)];
+    let entries = [(col, sign * coef)];
     if eq {
         b.eq(info, &entries, sign * rhs);
     } else {
