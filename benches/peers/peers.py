@@ -137,7 +137,8 @@ def highs_stage1(problems):
 
 
 def pelv_slope(pelv, model, param, values, unit, extra):
-    """Seconds per posture of `pelv run`, one thread: (N postures - 1) slope."""
+    """Seconds of `pelv run`, one thread, for all N postures and for the first
+    alone (their difference over N - 1 is the per-posture slope)."""
     base = os.path.relpath(os.path.join(ROOT, model), os.path.join(ROOT, "examples"))
     lst = ", ".join(f"{v} {unit}" for v in values)
     text = f'import "{base}"\n\nstudy peers_all {{\n  sweep {param} in [{lst}]\n}}\n\nstudy peers_one {{\n  sweep {param} in [{values[0]} {unit}]\n}}\n'
@@ -151,7 +152,7 @@ def pelv_slope(pelv, model, param, values, unit, extra):
             subprocess.run([pelv, "run", path, "--study", study, "--format", "csv", "-o", os.devnull] + extra,
                            check=True, capture_output=True, env=env)
             return time.perf_counter() - t0
-        return (t("peers_all") - t("peers_one")) / (len(values) - 1)
+        return t("peers_all"), t("peers_one")
     finally:
         os.unlink(path)
 
@@ -185,12 +186,17 @@ def main():
         names.insert(1, "pelv --other")
         print(f"pelv: {a.pelv}\npelv --other: {a.other}")
     res = {k: [] for k in names}
+    # Each pelv run's whole-process times (all postures, the first alone).
+    whole = {k: [] for k in names if k.startswith("pelv")}
     ref = None
     for _ in range(a.rounds):
-        res["pelv"].append(pelv_slope(a.pelv, a.model, a.param, values, a.unit, []))
-        if a.other:
-            res["pelv --other"].append(pelv_slope(a.other, a.model, a.param, values, a.unit, []))
-        res["pelv --no-reuse"].append(pelv_slope(a.pelv, a.model, a.param, values, a.unit, ["--no-reuse"]))
+        for k, binary, extra in [("pelv", a.pelv, []), ("pelv --other", a.other, []),
+                                 ("pelv --no-reuse", a.pelv, ["--no-reuse"])]:
+            if k not in whole:
+                continue
+            t_all, t_one = pelv_slope(binary, a.model, a.param, values, a.unit, extra)
+            whole[k].append((t_all, t_one))
+            res[k].append((t_all - t_one) / (n - 1))
         for name, f in [("clarabel persistent", clarabel_persistent), ("clarabel fresh", clarabel_fresh),
                         ("highs stage 1", highs_stage1)]:
             ts, objs = f(problems)
@@ -204,6 +210,16 @@ def main():
     print(f"{'who':<24} {'ms/posture min':>15} {'median':>8} {'median / pelv':>14}")
     for k, v in res.items():
         print(f"{k:<24} {min(v) * 1e3:>15.3f} {statistics.median(v) * 1e3:>8.3f} {statistics.median(v) / pelv_med:>14.2f}")
+    # The slope of a few dozen postures is the difference of two processes
+    # of tens of ms each, so one slow process in a round moves that round's
+    # slope by more than the postures cost; the fastest of each process over
+    # the rounds is the steadier figure, set against each peer's fastest.
+    print("slope of the fastest whole processes (min all - min first) / (N - 1), "
+          "and each peer's fastest over it:")
+    for k, runs in whole.items():
+        slope = (min(r[0] for r in runs) - min(r[1] for r in runs)) / (n - 1)
+        ratios = "  ".join(f"{p} {min(res[p]) / slope:.2f}x" for p in ("clarabel persistent", "highs stage 1"))
+        print(f"  {k:<22} {slope * 1e3:.3f} ms   {ratios}")
     print(f"objectives agree to 1e-6 on all {n} postures (Clarabel persistent, fresh; HiGHS stage 1)")
 
 
