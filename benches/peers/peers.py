@@ -17,7 +17,10 @@ run, interleaved round by round:
   posture's data passed in and the previous basis kept.
 
 It prints ms per posture (min / median over the rounds) and the ratios to
-pelv, and checks that every peer's objective matches pelv's to 1e-6.
+pelv; for each pelv build, the slope of its fastest whole processes (the
+fastest run of all postures minus the fastest of the first, over N - 1)
+with each peer's fastest over it, the steadier figure on a short sweep;
+and checks that every peer's objective matches pelv's to 1e-6.
 
     pip install -r benches/peers/requirements.txt
     cargo build --release
